@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "cdm_mpc"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="kuavo-cdm-mpc maintainers",
+    maintainer_email="maintainers@kuavo-cdm-mpc.dev",
+    description="Real-time CDM-MPC with non-constant centroidal inertia (Eq. 8-17) and the SRBM-MPC baseline.",
+    license="BSD-3-Clause",
+    tests_require=["pytest"],
+    entry_points={"console_scripts": []},
+)

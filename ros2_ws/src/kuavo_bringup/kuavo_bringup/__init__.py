@@ -1,0 +1,1 @@
+"""Command line (``./kuavo``), demo, graph runner and review tools of the workspace."""

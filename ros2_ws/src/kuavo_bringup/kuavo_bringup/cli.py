@@ -1,0 +1,63 @@
+"""``python -m kuavo_bringup.cli COMMAND``: the Python side of ``./kuavo``.
+
+``./kuavo`` prepares the venv and the colcon build, then calls this module for
+every command that runs project code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def bench_main(argv: list[str]) -> int:
+    from kuavo_bringup.benchmarks import BENCHMARKS
+    from kuavo_bringup.timing import format_table
+
+    parser = argparse.ArgumentParser(prog="kuavo bench", description="Run benchmarks; print a table, write JSON.")
+    parser.add_argument("names", nargs="*", help=f"benchmarks to run (default: all of {', '.join(BENCHMARKS)})")
+    parser.add_argument("--quick", action="store_true", help="few repeats, well under a minute")
+    parser.add_argument("--json", type=Path, default=None, help="write the records to this file")
+    args = parser.parse_args(argv)
+    unknown = [n for n in args.names if n not in BENCHMARKS]
+    if unknown:
+        parser.error(f"unknown benchmark(s) {unknown}; available: {', '.join(BENCHMARKS)}")
+    results = []
+    for name in args.names or list(BENCHMARKS):
+        results.extend(BENCHMARKS[name](args.quick))
+    print(format_table(results))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps([r.to_json() for r in results], indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv:
+        print("usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model} [ARGS...]", file=sys.stderr)
+        return 2
+    command, rest = argv[0], argv[1:]
+    if command == "demo":
+        from kuavo_bringup.demo import main as demo_main
+
+        return demo_main(rest)
+    if command == "bench":
+        return bench_main(rest)
+    if command == "calibrate":
+        from kuavo_description.calibration import main as calibrate_main
+
+        return calibrate_main(rest)
+    if command == "generate-model":
+        from kuavo_description.model_builder import main as generate_main
+
+        return generate_main(rest)
+    print(f"unknown command {command!r}", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
