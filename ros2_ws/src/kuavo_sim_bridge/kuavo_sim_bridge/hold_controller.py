@@ -17,6 +17,11 @@ import numpy as np
 class HoldGains:
     """PD gains by joint type (the name without the ``l_``/``r_`` prefix).
 
+    The ankle stiffness must exceed m g h / 2 ≈ 100 N·m/rad (34.5 kg, CoM 0.6 m
+    above the ankles, two ankles) or the robot topples like an inverted pendulum;
+    the damping of 20 N·m·s/rad settles the fore-aft rocking on the line feet
+    within about 2 s.
+
     Attributes:
         kp: stiffness [N·m/rad] per joint type.
         kd: damping [N·m·s/rad] per joint type.
@@ -33,11 +38,11 @@ class HoldGains:
     )
     kd: dict[str, float] = field(
         default_factory=lambda: {
-            "hip_yaw": 3.0,
-            "hip_roll": 6.0,
-            "hip_pitch": 6.0,
-            "knee_pitch": 6.0,
-            "ankle_pitch": 4.0,
+            "hip_yaw": 5.0,
+            "hip_roll": 20.0,
+            "hip_pitch": 20.0,
+            "knee_pitch": 20.0,
+            "ankle_pitch": 20.0,
         }
     )
 

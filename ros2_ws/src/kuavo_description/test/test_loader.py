@@ -1,0 +1,58 @@
+"""The loader API: one joint order, conversions, nominal posture, k_ξ."""
+
+import numpy as np
+import pytest
+
+from kuavo_description.model import load_kuavo
+from kuavo_description.parameters import CONTACT_POINTS, KUAVO
+
+
+@pytest.fixture(scope="module")
+def kuavo():
+    return load_kuavo()
+
+
+def test_joint_order_and_indices(kuavo):
+    assert kuavo.joint_names == KUAVO.leg_joint_names
+    assert kuavo.joint_names[:5] == ("l_hip_yaw", "l_hip_roll", "l_hip_pitch", "l_knee_pitch", "l_ankle_pitch")
+    assert kuavo.contact_frames == CONTACT_POINTS
+    # Pinocchio names joints by the URDF, MuJoCo by the MJCF: both map by name.
+    for i, name in enumerate(kuavo.joint_names):
+        assert kuavo.pin_model.names[kuavo.pin_model.getJointId(name)] == name
+        assert kuavo.mj_model.joint(kuavo.mj_qpos_index[i] - 7 + 1).name == name
+        assert kuavo.mj_model.actuator(kuavo.mj_actuator_index[i]).name == name
+
+
+def test_conversions_round_trip(kuavo):
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q = kuavo.random_configuration(rng)
+        v = rng.normal(size=16)
+        np.testing.assert_allclose(kuavo.pin_q_from_mj(kuavo.mj_qpos_from_pin(q)), q, atol=1e-15)
+        qpos = kuavo.mj_qpos_from_pin(q)
+        np.testing.assert_allclose(kuavo.pin_v_from_mj(qpos, kuavo.mj_qvel_from_pin(q, v)), v, atol=1e-12)
+
+
+def test_nominal_posture_is_home(kuavo):
+    q = kuavo.q_nominal
+    assert q.shape == (17,)
+    home = KUAVO.home_joint_positions
+    for name, idx in zip(kuavo.joint_names, kuavo.pin_q_index, strict=True):
+        assert q[idx] == home[name]
+    np.testing.assert_array_equal(q[3:7], [0.0, 0.0, 0.0, 1.0])
+
+
+def test_limits_in_joint_order(kuavo):
+    assert kuavo.torque_limits.tolist() == [48, 110, 110, 110, 48] * 2
+    np.testing.assert_allclose(np.degrees(kuavo.position_lower[:5]), [-90, -30, -30, -120, -30])
+    np.testing.assert_allclose(np.degrees(kuavo.position_upper[:5]), [60, 75, 120, 10, 80])
+
+
+def test_k_xi_is_loaded(kuavo):
+    assert kuavo.k_xi.shape == (3,)
+    assert np.all(kuavo.k_xi > 0)
+
+
+def test_unknown_keyframe_has_a_clear_error(kuavo):
+    with pytest.raises(KeyError, match="keyframe 'crouch'"):
+        kuavo.create_mj_data("crouch")

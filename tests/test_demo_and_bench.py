@@ -1,0 +1,52 @@
+"""The demo and the benchmark command, as library calls and as programs (Drake spong_sim style)."""
+
+import json
+import subprocess
+
+from kuavo_bringup.demo import run_demo
+
+from workspace import REPO_ROOT
+
+RECORD_KEYS = {"name", "unit", "median", "p99", "n", "paper", "reference_median", "notes"}
+
+
+def test_demo_function_stands_and_writes_results(tmp_path):
+    assert run_demo(tmp_path, duration=2.0, render=False) == 0
+    (run,) = tmp_path.iterdir()
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["standing"] is True
+    assert abs(summary["total_mass_kg"] - 34.5) < 1e-9
+    assert (run / "drop.png").stat().st_size > 10_000
+
+
+def test_demo_program(tmp_path):
+    result = subprocess.run(
+        [str(REPO_ROOT / "kuavo"), "demo", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "STANDING" in result.stdout
+    (run,) = tmp_path.iterdir()
+    assert {"summary.json", "drop.png"} <= {p.name for p in run.iterdir()}
+
+
+def test_bench_quick_writes_json(tmp_path):
+    out = tmp_path / "bench.json"
+    result = subprocess.run(
+        [str(REPO_ROOT / "kuavo"), "bench", "model", "--quick", "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    records = json.loads(out.read_text())
+    assert records and all(set(r) == RECORD_KEYS for r in records)
+    assert all(r["median"] > 0 and r["p99"] >= r["median"] for r in records)
+    assert "median" in result.stdout
+
+
+def test_bench_rejects_unknown_names():
+    result = subprocess.run(
+        [str(REPO_ROOT / "kuavo"), "bench", "warp-drive"], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode != 0
+    assert "unknown benchmark" in result.stderr

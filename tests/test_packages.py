@@ -1,0 +1,64 @@
+"""The ament_python packages are complete: package.xml format 3, markers, script dirs, entry points."""
+
+import ast
+import configparser
+import importlib
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from workspace import PACKAGES, REPO_ROOT, SRC
+
+ARCHITECTURE_CHAIN = ("kuavo_description", "cdm_planner", "cdm_mpc", "momentum_ik")
+
+
+def setup_call(pkg: str) -> ast.Call:
+    tree = ast.parse((SRC / pkg / "setup.py").read_text())
+    return next(n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup")
+
+
+def console_scripts(pkg: str) -> list[str]:
+    call = setup_call(pkg)
+    kw = next(k for k in call.keywords if k.arg == "entry_points")
+    return list(ast.literal_eval(kw.value)["console_scripts"])
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_package_xml(pkg):
+    root = ET.parse(SRC / pkg / "package.xml").getroot()
+    assert root.get("format") == "3"
+    assert root.findtext("name") == pkg
+    assert root.find("export/build_type").text == "ament_python"
+    assert root.findtext("license")
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_resource_marker_and_setup_cfg(pkg):
+    assert (SRC / pkg / "resource" / pkg).is_file()
+    cfg = configparser.ConfigParser()
+    cfg.read(SRC / pkg / "setup.cfg")
+    assert cfg["develop"]["script_dir"] == f"$base/lib/{pkg}"
+    assert cfg["install"]["install_scripts"] == f"$base/lib/{pkg}"
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_entry_points_resolve_and_are_installed(pkg):
+    for spec in console_scripts(pkg):
+        name, target = (s.strip() for s in spec.split("="))
+        module, func = target.split(":")
+        assert callable(getattr(importlib.import_module(module), func)), spec
+        installed = REPO_ROOT / "ros2_ws" / "install" / pkg / "lib" / pkg / name
+        assert installed.is_file(), f"{installed} missing: is the workspace built?"
+
+
+def test_dependency_direction():
+    """description <- planner <- mpc <- ik; the sim bridge depends only on the description."""
+
+    def deps(pkg):
+        root = ET.parse(SRC / pkg / "package.xml").getroot()
+        return {e.text for e in root if e.tag.endswith("depend")}
+
+    for i, pkg in enumerate(ARCHITECTURE_CHAIN):
+        later = set(ARCHITECTURE_CHAIN[i + 1 :]) | {"kuavo_sim_bridge", "kuavo_bringup"}
+        assert not deps(pkg) & later, f"{pkg} depends on a later package: {deps(pkg) & later}"
+    assert deps("kuavo_sim_bridge") & set(PACKAGES) == {"kuavo_description"}
