@@ -1,4 +1,9 @@
-"""Algorithm modules never import rclpy; only ``*_node.py`` files may (ARCHITECTURE.md, Core vs node)."""
+"""Algorithm modules never import rclpy (ARCHITECTURE.md, Core vs node).
+
+The thin ROS layer is ``*_node.py`` (one node each) and ``ros_*.py`` (helpers
+shared by nodes: QoS, parameter plumbing, the graph runner); nothing else may
+import rclpy.
+"""
 
 import ast
 from pathlib import Path
@@ -25,10 +30,14 @@ def ros_imports(path: Path) -> list[str]:
     return found
 
 
+def is_ros_layer(path: Path) -> bool:
+    return path.name.endswith("_node.py") or path.name.startswith("ros_")
+
+
 def core_modules() -> list[Path]:
     files = []
     for pkg in PACKAGES:
-        files += [p for p in (SRC / pkg / pkg).rglob("*.py") if not p.name.endswith("_node.py")]
+        files += [p for p in (SRC / pkg / pkg).rglob("*.py") if not is_ros_layer(p)]
     return sorted(files)
 
 

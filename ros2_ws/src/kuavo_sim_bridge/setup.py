@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "kuavo_sim_bridge"
@@ -9,6 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -17,5 +20,12 @@ setup(
     description="MuJoCo simulation standing in for the KUAVO hardware, sensor noise, disturbances, bag recorder.",
     license="BSD-3-Clause",
     tests_require=["pytest"],
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "estimator_node = kuavo_sim_bridge.estimator_node:main",
+            "hold_controller_node = kuavo_sim_bridge.hold_controller_node:main",
+            "recorder_node = kuavo_sim_bridge.recorder_node:main",
+            "sim_node = kuavo_sim_bridge.sim_node:main",
+        ]
+    },
 )

@@ -1,0 +1,187 @@
+"""Scenarios run as the real node graph (separate processes, DDS), recorded to a bag.
+
+Today's scenario is ``hold``: sim + estimator + the joint-PD hold controller +
+recorder. The sim starts paused; the runner unpauses it once every subscription
+is matched, so the bag holds every message the sim published, and stops the
+graph when the sim has run its ``duration``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+from geometry_msgs.msg import WrenchStamped
+from std_srvs.srv import SetBool
+
+from kuavo_bringup.ros_graph import Graph, GraphError, NodeSpec, TopicExpectation
+
+SIM_TOPICS = (
+    "/clock",
+    "/joint_states",
+    "/imu",
+    "/ground_truth/odom",
+    "/foot_contact/l_sole",
+    "/foot_contact/r_sole",
+    "/diagnostics",
+)
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """A torso wrench sent on /disturbance before the clock starts (world frame)."""
+
+    start_time: float  # [s]
+    duration: float  # [s]
+    force_W: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    torque_W: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class HoldScenario:
+    duration: float = 10.0  # [s] sim time
+    mode: str = "lockstep"
+    seed: int = 0
+    control_rate_hz: float = 500.0
+    physics_rate_hz: float = 1000.0
+    noise: bool = True
+    disturbance: DisturbanceSpec | None = None
+    record: bool = True
+    estimator: bool = True
+    sim_overrides: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    out_dir: Path
+    bag: Path | None
+    sim_summary: dict
+    exit_codes: dict[str, int]
+    wall_time: float
+    output: dict[str, list[str]]
+
+
+def hold_graph_nodes(s: HoldScenario, out: Path) -> list[NodeSpec]:
+    sim = NodeSpec(
+        "sim_node",
+        "kuavo_sim_bridge",
+        "sim_node",
+        overrides={
+            "mode": s.mode,
+            "seed": s.seed,
+            "control_rate_hz": s.control_rate_hz,
+            "physics_rate_hz": s.physics_rate_hz,
+            "noise.enabled": s.noise,
+            "start_paused": True,
+            "duration": s.duration,
+            "summary_path": str(out / "sim_summary.json"),
+            "disturbance_duration": (s.disturbance.duration if s.disturbance else 0.1),
+            **s.sim_overrides,
+        },
+    )
+    nodes = [sim, NodeSpec("hold_controller_node", "kuavo_sim_bridge", "hold_controller_node")]
+    if s.estimator:
+        nodes.append(NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node"))
+    if s.record:
+        nodes.append(
+            NodeSpec("recorder_node", "kuavo_sim_bridge", "recorder_node", overrides={"output": str(out / "bag")})
+        )
+    return nodes
+
+
+def expectations(s: HoldScenario) -> list[TopicExpectation]:
+    rec = 1 if s.record else 0
+    est = 1 if s.estimator else 0
+    out = [
+        TopicExpectation("/joint_states", 1, 1 + est + rec),
+        TopicExpectation("/joint_commands", 1, 1 + rec),
+        TopicExpectation("/disturbance", 0, 1),
+    ]
+    if s.estimator:
+        out += [TopicExpectation("/imu", 1, est + rec), TopicExpectation("/odom", 1, rec)]
+        out += [TopicExpectation(f"/foot_contact/{side}", 1, est + rec) for side in ("l_sole", "r_sole")]
+    if s.record:
+        out += [
+            TopicExpectation(t, 1, 1) for t in ("/clock", "/ground_truth/odom", "/diagnostics", "/robot_description")
+        ]
+    return out
+
+
+def run_hold_scenario(
+    s: HoldScenario,
+    out: Path,
+    log: TextIO | None = None,
+    quiet: bool = True,
+    inject: Callable[[Graph], None] | None = None,
+) -> ScenarioResult:
+    """Run the graph; ``inject(graph)`` runs after the graph is up and before the clock starts."""
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    graph = Graph(hold_graph_nodes(s, out), log=log, quiet=quiet)
+    graph.start()
+    try:
+        graph.wait_until_up(expectations(s), timeout=60.0)
+        if s.disturbance is not None:
+            _send_disturbance(graph, s.disturbance)
+        if inject is not None:
+            inject(graph)
+        result = graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
+        if not result.success:
+            raise GraphError(f"could not start the sim: {result.message}")
+        graph.wait_for_exit("sim_node", timeout=max(120.0, 20.0 * s.duration))
+    finally:
+        # Stop the producers first; the estimator and the recorder drain their queues, then stop.
+        codes = graph.stop(last=("estimator_node", "recorder_node"), drain=wait_for_recorder_idle if s.record else None)
+    summary_path = out / "sim_summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    return ScenarioResult(
+        out, out / "bag" if s.record else None, summary, codes, time.perf_counter() - started, graph.output
+    )
+
+
+def wait_for_recorder_idle(graph: Graph, idle: float = 0.6, timeout: float = 30.0) -> None:
+    """Wait until the recorder's data count (its /diagnostics, without /diagnostics) stops growing for ``idle`` s."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    totals: list[tuple[float, int]] = []
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == "recorder_node":
+                total = sum(
+                    int(kv.value) for kv in status.values if kv.key.startswith("/") and kv.key != "/diagnostics"
+                )
+                if not totals or totals[-1][1] != total:
+                    totals.append((time.monotonic(), total))
+
+    sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            graph.spin(0.1)
+            if totals and time.monotonic() - totals[-1][0] > idle:
+                return
+        raise GraphError(f"recorder still busy after {timeout:.0f} s")
+    finally:
+        graph.observer.destroy_subscription(sub)
+
+
+def _send_disturbance(graph: Graph, d: DisturbanceSpec) -> None:
+    from kuavo_sim_bridge.codec import to_time
+
+    msg = WrenchStamped()
+    msg.header.frame_id = "world"
+    msg.header.stamp = to_time(d.start_time)
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = d.force_W
+    msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = d.torque_W
+    pub = graph.publisher(WrenchStamped, "/disturbance")
+    pub.publish(msg)
+    deadline = time.monotonic() + 10.0
+    while not any("disturbance at" in line for line in graph.output["sim_node"]):
+        if time.monotonic() > deadline:
+            raise GraphError("the sim did not acknowledge the disturbance")
+        graph.spin(0.05)

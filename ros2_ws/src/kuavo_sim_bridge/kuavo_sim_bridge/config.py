@@ -1,0 +1,140 @@
+"""Typed configuration of the simulation bridge, loaded from YAML; unknown keys are errors.
+
+ROS-free. One frozen dataclass per component (STYLE.md 4). The node YAML files in
+``config/`` hold the same fields under ``ros__parameters``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration value is unknown, missing or out of range."""
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Measurement noise, zero-mean Gaussian, standard deviations (paper Sec. IV: "measurement noise").
+
+    Attributes:
+        enabled: add noise at all.
+        joint_position: encoder position noise [rad].
+        joint_velocity: encoder velocity noise [rad/s].
+        imu_orientation: orientation noise, per axis of a small rotation [rad].
+        gyro: angular-rate noise [rad/s].
+        accelerometer: specific-force noise [m/s²].
+    """
+
+    enabled: bool = True
+    joint_position: float = 2e-4
+    joint_velocity: float = 0.02
+    imu_orientation: float = 0.002
+    gyro: float = 0.005
+    accelerometer: float = 0.05
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """MuJoCo simulation of KUAVO.
+
+    Attributes:
+        physics_rate_hz: physics steps per second (1000 or 2000) [Hz].
+        control_rate_hz: sensor/command rate; must divide physics_rate_hz [Hz].
+        seed: seed of the measurement noise.
+        noise: measurement noise model.
+        fallback: torque law when no command arrives in time: "damping" or "zero".
+        fallback_damping: joint damping gain of the fallback [N·m·s/rad].
+        fall_tilt_deg: torso tilt from vertical that counts as a fall [deg].
+        fall_base_height: base height below which the robot has fallen [m].
+        max_disturbance_force: larger disturbance forces are rejected [N].
+        max_disturbance_torque: larger disturbance torques are rejected [N·m].
+        max_disturbance_duration: longer disturbances are rejected [s].
+        contact_force_threshold: normal force above which a foot counts as in contact [N].
+    """
+
+    physics_rate_hz: float = 1000.0
+    control_rate_hz: float = 500.0
+    seed: int = 0
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    fallback: str = "damping"
+    fallback_damping: float = 5.0
+    fall_tilt_deg: float = 60.0
+    fall_base_height: float = 0.3
+    max_disturbance_force: float = 500.0
+    max_disturbance_torque: float = 200.0
+    max_disturbance_duration: float = 2.0
+    contact_force_threshold: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.physics_rate_hz not in (1000.0, 2000.0):
+            raise ConfigError(f"physics_rate_hz must be 1000 or 2000, got {self.physics_rate_hz}")
+        ratio = self.physics_rate_hz / self.control_rate_hz
+        if self.control_rate_hz <= 0 or abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(
+                f"control_rate_hz ({self.control_rate_hz}) must divide physics_rate_hz ({self.physics_rate_hz})"
+            )
+        if self.fallback not in ("damping", "zero"):
+            raise ConfigError(f"fallback must be 'damping' or 'zero', got {self.fallback!r}")
+
+    @property
+    def steps_per_control(self) -> int:
+        return round(self.physics_rate_hz / self.control_rate_hz)
+
+
+def from_dict(cls: type[T], raw: dict[str, Any] | None, where: str = "") -> T:
+    """Build a (nested) config dataclass from a dict, rejecting unknown keys and wrong types."""
+    raw = dict(raw or {})
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise ConfigError(f"unknown key(s) {unknown} in {where or cls.__name__}; known: {sorted(fields)}")
+    kwargs = {}
+    for name, value in raw.items():
+        f = fields[name]
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if dataclasses.is_dataclass(default):
+            kwargs[name] = from_dict(type(default), value, f"{where}{name}.")
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where}{name} must be true/false, got {value!r}")
+            kwargs[name] = value
+        elif isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ConfigError(f"{where}{name} must be a number, got {value!r}")
+            kwargs[name] = float(value)
+        elif isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{where}{name} must be an integer, got {value!r}")
+            kwargs[name] = value
+        else:
+            kwargs[name] = type(default)(value)
+    return cls(**kwargs)
+
+
+def flatten(config: Any, prefix: str = "") -> dict[str, Any]:
+    """Dataclass -> flat ``{"noise.gyro": 0.005, ...}`` (ROS parameter names)."""
+    out = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(flatten(value, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = value
+    return out
+
+
+def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
+    """Inverse of :func:`flatten` for plain dicts."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        node = out
+        *parents, leaf = key.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return out

@@ -1,0 +1,210 @@
+"""Floating-base state estimator: IMU + stance-leg kinematics, linear Kalman filter (ROS-free).
+
+The filter follows the linear KF used by legged_control / MIT Cheetah:
+
+* orientation R_WB and angular velocity ω_B come straight from the IMU (its
+  frame is aligned with base_link);
+* the state x = [p_W_base, v_W_base, p_W_c1 … p_W_c4] (18) holds the base
+  position and velocity and the four heel/toe contact points;
+* prediction: p += v dt, v += (R_WB a_I + g) dt (a_I the accelerometer's specific
+  force), contact points constant; a point not in stance gets a huge process
+  noise, so the filter forgets it and, in flight, propagates ballistically;
+* measurements for each stance point i: p_W_ci − p = R_WB p_B_ci(q) (leg
+  kinematics), ṗ_W_ci = 0 ⇒ v = −(ω_W × R_WB p_B_ci + R_WB J_B_ci(q) q̇), and
+  the flat-ground height p_W_ci,z = 0.
+
+Contact is the foot sensing's decision (both points of a foot share it); the
+estimator never reads ground truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from kuavo_description.model import KuavoModel, load_kuavo
+
+GRAVITY_W = np.array([0.0, 0.0, -9.81])
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Noise densities of the filter (standard deviations).
+
+    Attributes:
+        accel_noise: accelerometer process noise [m/s²].
+        contact_position_noise: random walk of a stance point [m/s^0.5 scale, per step].
+        swing_position_noise: process noise of a point not in contact [m] (forget it).
+        kinematic_position_noise: leg-kinematics position measurement [m].
+        kinematic_velocity_noise: leg-kinematics velocity measurement [m/s].
+        ground_height_noise: flat-ground height measurement [m].
+    """
+
+    accel_noise: float = 0.1
+    contact_position_noise: float = 0.001
+    swing_position_noise: float = 100.0
+    kinematic_position_noise: float = 0.005
+    kinematic_velocity_noise: float = 0.05
+    ground_height_noise: float = 0.005
+
+
+@dataclass(frozen=True)
+class BaseState:
+    """Estimated floating-base state (what /odom carries)."""
+
+    p_W_base: np.ndarray  # [m]
+    v_W_base: np.ndarray  # [m/s]
+    quat_WB_xyzw: np.ndarray
+    omega_B: np.ndarray  # [rad/s]
+    contact: np.ndarray  # (4,) bool, order of KuavoModel.contact_frames
+    position_std: np.ndarray  # (3,) 1-σ of p_W_base [m]
+
+    @property
+    def R_WB(self) -> np.ndarray:
+        x, y, z, w = self.quat_WB_xyzw
+        return pin.Quaternion(w, x, y, z).toRotationMatrix()
+
+    @property
+    def v_B_base(self) -> np.ndarray:
+        return self.R_WB.T @ self.v_W_base
+
+
+class EstimatorInputError(ValueError):
+    """Sensor input is non-finite or has the wrong size."""
+
+
+class BaseEstimator:
+    """The linear KF; call :meth:`update` once per control tick."""
+
+    N_POINTS = 4
+
+    def __init__(self, config: EstimatorConfig | None = None, kuavo: KuavoModel | None = None) -> None:
+        self.config = config or EstimatorConfig()
+        self.kuavo = kuavo or load_kuavo()
+        self._data = self.kuavo.create_pin_data()
+        self._q = self.kuavo.q_nominal.copy()
+        self._q[0:3] = 0.0
+        self._q[3:7] = (0.0, 0.0, 0.0, 1.0)
+        self.initialized = False
+        self.x = np.zeros(18)
+        self.P = np.eye(18)
+
+    def _leg_kinematics(self, joint_position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """p_B_ci (4, 3) and J_B_ci (4, 3, 10) with the base at the origin, unrotated."""
+        model, data = self.kuavo.pin_model, self._data
+        self._q[self.kuavo.pin_q_index] = joint_position
+        pin.computeJointJacobians(model, data, self._q)
+        pin.updateFramePlacements(model, data)
+        p = np.empty((self.N_POINTS, 3))
+        J = np.empty((self.N_POINTS, 3, len(self.kuavo.pin_v_index)))
+        for i, fid in enumerate(self.kuavo.contact_frame_ids):
+            p[i] = data.oMf[fid].translation
+            J[i] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, self.kuavo.pin_v_index]
+        return p, J
+
+    def reset(self, joint_position: np.ndarray, quat_WB_xyzw: np.ndarray, p_W_base_xy: tuple = (0.0, 0.0)) -> None:
+        """Start assuming the robot stands on flat ground at z = 0."""
+        R_WB = _rotation(quat_WB_xyzw)
+        p_B, _ = self._leg_kinematics(joint_position)
+        p_W_rel = p_B @ R_WB.T
+        height = -float(np.min(p_W_rel[:, 2]))
+        self.x = np.zeros(18)
+        self.x[0:3] = (p_W_base_xy[0], p_W_base_xy[1], height)
+        for i in range(self.N_POINTS):
+            self.x[6 + 3 * i : 9 + 3 * i] = self.x[0:3] + p_W_rel[i]
+        self.P = np.diag([1e-4] * 3 + [1e-2] * 3 + [1e-4] * 12)
+        self.initialized = True
+
+    def update(
+        self,
+        dt: float,
+        joint_position: np.ndarray,
+        joint_velocity: np.ndarray,
+        quat_WI_xyzw: np.ndarray,
+        gyro_I: np.ndarray,
+        accel_I: np.ndarray,
+        contact: np.ndarray,
+    ) -> BaseState:
+        """One predict + correct step; returns the new estimate."""
+        n = len(self.kuavo.joint_names)
+        for name, value, size in (
+            ("joint_position", joint_position, n),
+            ("joint_velocity", joint_velocity, n),
+            ("quat_WI_xyzw", quat_WI_xyzw, 4),
+            ("gyro_I", gyro_I, 3),
+            ("accel_I", accel_I, 3),
+            ("contact", contact, self.N_POINTS),
+        ):
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+                raise EstimatorInputError(f"{name} must be {size} finite values, got {value!r}")
+        if not dt > 0.0:
+            raise EstimatorInputError(f"dt must be positive, got {dt}")
+        contact = np.asarray(contact, dtype=bool)
+        quat = np.asarray(quat_WI_xyzw, dtype=float) / np.linalg.norm(quat_WI_xyzw)
+        if not self.initialized:
+            self.reset(joint_position, quat)
+        c = self.config
+        R_WB = _rotation(quat)
+        omega_W = R_WB @ np.asarray(gyro_I, dtype=float)
+
+        # Predict.
+        F = np.eye(18)
+        F[0:3, 3:6] = dt * np.eye(3)
+        a_W = R_WB @ np.asarray(accel_I, dtype=float) + GRAVITY_W
+        self.x = F @ self.x
+        self.x[3:6] += a_W * dt
+        self.x[0:3] += 0.5 * a_W * dt * dt
+        Q = np.zeros((18, 18))
+        Q[0:3, 0:3] = (c.accel_noise * dt * dt) ** 2 * np.eye(3)
+        Q[3:6, 3:6] = (c.accel_noise * dt) ** 2 * np.eye(3)
+        for i in range(self.N_POINTS):
+            sigma = c.contact_position_noise if contact[i] else c.swing_position_noise
+            Q[6 + 3 * i : 9 + 3 * i, 6 + 3 * i : 9 + 3 * i] = sigma**2 * np.eye(3)
+        self.P = F @ self.P @ F.T + Q
+
+        # Correct with every stance point.
+        p_B, J_B = self._leg_kinematics(np.asarray(joint_position, dtype=float))
+        rows, ys, variances = [], [], []
+        for i in np.flatnonzero(contact):
+            r_W = R_WB @ p_B[i]
+            ci = slice(6 + 3 * i, 9 + 3 * i)
+            H = np.zeros((3, 18))
+            H[:, 0:3] = -np.eye(3)
+            H[:, ci] = np.eye(3)
+            rows.append(H)
+            ys.append(r_W)
+            variances += [c.kinematic_position_noise**2] * 3
+            H = np.zeros((3, 18))
+            H[:, 3:6] = np.eye(3)
+            rows.append(H)
+            ys.append(-(np.cross(omega_W, r_W) + R_WB @ (J_B[i] @ joint_velocity)))
+            variances += [c.kinematic_velocity_noise**2] * 3
+            H = np.zeros((1, 18))
+            H[0, ci.start + 2] = 1.0
+            rows.append(H)
+            ys.append(np.zeros(1))
+            variances.append(c.ground_height_noise**2)
+        if rows:
+            H = np.vstack(rows)
+            y = np.concatenate(ys)
+            S = H @ self.P @ H.T + np.diag(variances)
+            K = np.linalg.solve(S, H @ self.P).T
+            self.x = self.x + K @ (y - H @ self.x)
+            self.P = (np.eye(18) - K @ H) @ self.P
+            self.P = 0.5 * (self.P + self.P.T)
+        return BaseState(
+            p_W_base=self.x[0:3].copy(),
+            v_W_base=self.x[3:6].copy(),
+            quat_WB_xyzw=quat,
+            omega_B=np.asarray(gyro_I, dtype=float).copy(),
+            contact=contact.copy(),
+            position_std=np.sqrt(np.diag(self.P)[0:3]),
+        )
+
+
+def _rotation(quat_xyzw: np.ndarray) -> np.ndarray:
+    x, y, z, w = quat_xyzw
+    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()

@@ -1,0 +1,157 @@
+"""``recorder_node``: records the graph into a rosbag2 (version 9) MCAP bag, like ``ros2 bag record``.
+
+Subscribes with ``raw=True`` (CDR bytes, no deserialisation) to every topic it
+discovers (or to the ``topics`` parameter's list), matching latched publishers
+with transient-local QoS and writing that offered QoS into the bag so playback
+re-latches /robot_description. The bag is written with ``rosbags`` (metadata.yaml
+with type hashes, MCAP with statistics and message indexes).
+
+Progress: /diagnostics at 5 Hz carries the per-topic counts (``total`` too), so a
+runner can wait until the recorder has drained its queues before stopping it.
+
+Crash safety: every ``flush_period`` seconds the open MCAP chunk is closed and the
+file flushed, so after SIGKILL the data file is readable (by a streaming MCAP
+reader) up to the last flush. SIGINT/SIGTERM finalise the bag.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic
+
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+
+
+def bag_qos(latched: bool, depth: int) -> Qos:
+    zero = QosTime(sec=0, nsec=0)
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=depth,
+        reliability=QosReliability.RELIABLE,
+        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+        deadline=zero,
+        lifespan=zero,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=zero,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+def message_class(type_name: str) -> type:
+    """'sensor_msgs/msg/JointState' -> the Python message class."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder_node")
+        ro = ParameterDescriptor(read_only=True)
+        output = str(self.declare_parameter("output", "", ro).value)
+        self.topics = list(self.declare_parameter("topics", [""], ro).value)
+        self.topics = [t for t in self.topics if t]
+        self.exclude = set(self.declare_parameter("exclude", list(DEFAULT_EXCLUDE), ro).value)
+        discovery_period = float(self.declare_parameter("discovery_period", 0.1, ro).value)
+        flush_period = float(self.declare_parameter("flush_period", 1.0, ro).value)
+        if not output:
+            raise ValueError("parameter output (bag directory) is required")
+        self.path = Path(output)
+        if self.path.exists():
+            raise ValueError(f"bag directory {self.path} exists already; choose a new one")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.connections: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self.subscriptions_by_topic = {}
+        self.create_timer(discovery_period, self._discover)
+        self.create_timer(flush_period, self._flush)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(0.2, self._diagnostics)
+        self.get_logger().info(f"recording {'all topics' if not self.topics else self.topics} to {self.path}")
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.connections or topic in self.exclude or (self.topics and topic not in self.topics):
+                continue
+            type_name = types[0]
+            try:
+                cls = message_class(type_name)
+            except (ImportError, AttributeError, ValueError) as exc:
+                self.get_logger().warning(f"cannot record {topic} ({type_name}): {exc}")
+                self.exclude.add(topic)
+                continue
+            latched = any(
+                info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                for info in self.get_publishers_info_by_topic(topic)
+            )
+            qos = LATCHED_QOS if latched else STREAM_QOS
+            self.connections[topic] = self.writer.add_connection(
+                topic,
+                type_name,
+                typestore=self.typestore,
+                serialization_format="cdr",
+                offered_qos_profiles=[bag_qos(latched, 1 if latched else 10)],
+            )
+            self.counts[topic] = 0
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                cls, topic, lambda data, t=topic: self._write(t, data), qos, raw=True
+            )
+            self.get_logger().info(f"recording {topic} [{type_name}]{' (latched)' if latched else ''}")
+
+    def _write(self, topic: str, data: bytes) -> None:
+        self.writer.write(self.connections[topic], time.time_ns(), data)
+        self.counts[topic] += 1
+
+    def _diagnostics(self) -> None:
+        total = sum(self.counts.values())
+        self.pub_diag.publish(
+            diagnostic(self, DiagnosticStatus.OK, f"{total} messages", {"total": total, **self.counts})
+        )
+
+    def _flush(self) -> None:
+        storage = self.writer.storage
+        if storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+        if storage is not None:
+            storage.bio.flush()
+
+    def close(self) -> None:
+        self.writer.close()
+        # After SIGINT the rclpy context is gone; print instead of logging to /rosout.
+        print(f"[recorder_node] closed {self.path}; recorded " + json.dumps(self.counts), file=sys.stderr, flush=True)
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""ROS-layer helpers shared by the nodes: QoS profiles, typed config <-> ROS parameters, diagnostics.
+
+Part of the thin ROS layer (like the ``*_node.py`` files): it imports rclpy.
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from kuavo_sim_bridge.config import ConfigError, flatten, from_dict, unflatten
+
+T = TypeVar("T")
+
+STREAM_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""Sensor/command streams: reliable with a deep history, so a consumer that lags (2 cores,
+several Python processes) is delayed, never silently dropped."""
+
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""/robot_description and other once-published state: late joiners get the last message."""
+
+
+def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:
+    """Declare one parameter per (nested) field of ``cls`` and build the config from their values.
+
+    A value of the wrong type or out of range raises :class:`ConfigError` naming the parameter.
+    Names are ``prefix + field`` with nested dataclasses dotted (``noise.gyro``).
+    """
+    defaults = flatten(cls())
+    for name, default in defaults.items():
+        node.declare_parameter(
+            prefix + name, default, ParameterDescriptor(description=_field_doc(cls, name), read_only=True)
+        )
+    values = {name: node.get_parameter(prefix + name).value for name in defaults}
+    return from_dict(cls, unflatten(values), prefix)
+
+
+def _field_doc(cls: type, dotted: str) -> str:
+    """The attribute line of the dataclass docstring, for the parameter descriptor."""
+    *parents, leaf = dotted.split(".")
+    for p in parents:
+        cls = type(getattr(cls(), p))
+    doc = cls.__doc__ or ""
+    for line in doc.splitlines():
+        if line.strip().startswith(f"{leaf}:"):
+            return line.strip()
+    return leaf
+
+
+def diagnostic(node: Node, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticArray:
+    """One DiagnosticStatus named after the node, stamped with the node clock."""
+    array = DiagnosticArray()
+    array.header.stamp = node.get_clock().now().to_msg()
+    status = DiagnosticStatus(level=level, name=node.get_name(), message=message, hardware_id="kuavo")
+    status.values = [KeyValue(key=k, value=_text(v)) for k, v in values.items()]
+    array.status = [status]
+    return array
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+__all__ = ["LATCHED_QOS", "STREAM_QOS", "ConfigError", "declare_config", "diagnostic"]
