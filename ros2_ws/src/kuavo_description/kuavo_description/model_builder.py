@@ -218,7 +218,13 @@ _LINK_VISUAL_RADIUS = {"hip_yaw": 0.045, "hip_roll": 0.05, "hip_pitch": 0.045, "
 def _mjcf_defaults(root: ET.Element, params: KuavoParameters) -> None:
     default = ET.SubElement(root, "default")
     robot = ET.SubElement(default, "default", {"class": ROBOT_NAME})
-    ET.SubElement(robot, "joint", damping=_f(params.joint_damping), armature=_f(params.joint_armature))
+    ET.SubElement(
+        robot,
+        "joint",
+        damping=_f(params.joint_damping),
+        armature=_f(params.joint_armature),
+        solreflimit=_v([params.joint_limit_timeconst, 1.0]),
+    )
     ET.SubElement(robot, "motor", ctrllimited="true")
     ET.SubElement(robot, "site", size="0.01", rgba="1 0.4 0.1 1", group="4")
     for joint in params.joints:

@@ -174,6 +174,9 @@ class KuavoParameters:
     # Modelling choices for the simulator (not in the paper; see README).
     joint_damping: float = 0.1  # [N·m·s/rad] viscous friction in every joint
     joint_armature: float = 0.01  # [kg·m²] reflected rotor inertia per joint
+    # MuJoCo joint limits are soft; a 4 ms time constant (MuJoCo default 20 ms) keeps a
+    # joint within 0.3° of its Table I limit against its full peak torque.
+    joint_limit_timeconst: float = 0.004  # [s]
 
     # Standing "home" posture: knees slightly bent, feet flat
     # (hip pitch + knee + ankle pitch = 0 keeps the sole parallel to the pelvis).

@@ -3,7 +3,7 @@
   <compiler angle="radian" autolimits="true" inertiafromgeom="false" />
   <default>
     <default class="kuavo">
-      <joint damping="0.1" armature="0.01" />
+      <joint damping="0.1" armature="0.01" solreflimit="0.004 1.0" />
       <motor ctrllimited="true" />
       <site size="0.01" rgba="1 0.4 0.1 1" group="4" />
       <default class="hip_yaw">

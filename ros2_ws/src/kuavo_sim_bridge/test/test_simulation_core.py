@@ -1,0 +1,184 @@
+"""The ROS-free simulation core: saturation, limits, noise, disturbances, wrenches, falls."""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from kuavo_sim_bridge.config import ConfigError, NoiseConfig, SimConfig, from_dict
+from kuavo_sim_bridge.hold_controller import JointPdHold
+from kuavo_sim_bridge.simulation import CommandRejected, Disturbance, DisturbanceRejected, KuavoSim
+
+
+def hold(sim, ticks):
+    law = JointPdHold(sim.kuavo.joint_names, sim.torque_limits)
+    q_ref = sim.data.qpos[sim.kuavo.mj_qpos_index].copy()
+    frames = []
+    for _ in range(ticks):
+        s = sim.sense()
+        frames.append(s)
+        sim.step(law.torques(q_ref, s.joints.position, s.joints.velocity))
+    return frames
+
+
+def lift_into_the_air(sim, height=2.0):
+    sim.data.qpos[2] = height
+    mujoco.mj_forward(sim.model, sim.data)
+
+
+def momentum(sim):
+    mujoco.mj_forward(sim.model, sim.data)  # velocities of the current state (mj_step leaves them one step old)
+    mujoco.mj_subtreeVel(sim.model, sim.data)
+    b = sim.kuavo.base_body_id
+    return sim.data.subtree_linvel[b] * 34.5, sim.data.subtree_angmom[b].copy()
+
+
+def test_torques_saturate_at_table_i():
+    sim = KuavoSim()
+    applied = sim.step(np.full(10, 200.0))
+    np.testing.assert_array_equal(applied, sim.torque_limits)
+    assert sim.saturated_commands == 1
+    np.testing.assert_array_equal(sim.data.actuator_force[sim.kuavo.mj_actuator_index], sim.torque_limits)
+
+
+@pytest.mark.parametrize(
+    ("tau", "reason"),
+    [(np.full(9, 1.0), "10 entries"), (np.r_[np.nan, np.zeros(9)], "non-finite"), (np.full(10, 1e6), "peak torque")],
+)
+def test_bad_commands_are_rejected(tau, reason):
+    sim = KuavoSim()
+    with pytest.raises(CommandRejected, match=reason):
+        sim.step(tau)
+    assert sim.tick == 0
+
+
+def test_joint_limits_hold_under_full_torque():
+    sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
+    lift_into_the_air(sim)
+    tau = np.where(np.arange(10) % 5 == 3, -110.0, 0.0)  # both knees flex as hard as they can
+    for _ in range(500):
+        sim.step(tau)
+    knee = sim.data.qpos[sim.kuavo.mj_qpos_index][[3, 8]]
+    assert np.all(knee >= np.radians(-120.0) - 0.02), np.degrees(knee)
+
+
+def test_torque_disturbance_impulse_in_flight():
+    """In flight, 20 N·m for 0.1 s adds exactly 2 N·m·s of angular momentum (gravity has no moment about the CoM)."""
+    sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
+    lift_into_the_air(sim)
+    _, h0 = momentum(sim)
+    sim.add_disturbance(Disturbance(start_time=0.01, duration=0.1, torque_W=(0.0, 20.0, 0.0)))
+    for _ in range(100):
+        sim.step(np.zeros(10))
+    _, h1 = momentum(sim)
+    np.testing.assert_allclose(h1 - h0, [0.0, 2.0, 0.0], atol=5e-3)  # implicit integrator: 0.1 %
+
+
+def test_force_disturbance_impulse_in_flight():
+    sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
+    lift_into_the_air(sim)
+    p0, _ = momentum(sim)
+    sim.add_disturbance(Disturbance(start_time=0.0, duration=0.1, force_W=(50.0, 0.0, 0.0)))
+    for _ in range(50):  # 0.1 s
+        sim.step(np.zeros(10))
+    p1, _ = momentum(sim)
+    np.testing.assert_allclose(p1 - p0, [5.0, 0.0, -34.5 * 9.81 * 0.1], atol=0.05)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "reason"),
+    [
+        ({"duration": 0.0}, "duration"),
+        ({"duration": 10.0}, "duration"),
+        ({"force_W": (1e4, 0.0, 0.0)}, "force"),
+        ({"torque_W": (0.0, 1e4, 0.0)}, "torque"),
+        ({"torque_W": (0.0, np.nan, 0.0)}, "non-finite"),
+    ],
+)
+def test_bad_disturbances_are_rejected(kwargs, reason):
+    sim = KuavoSim()
+    d = dataclasses.replace(Disturbance(start_time=0.5, duration=0.1), **kwargs)
+    with pytest.raises(DisturbanceRejected, match=reason):
+        sim.add_disturbance(d)
+    assert sim.disturbances == []
+
+
+def test_noise_is_seeded_and_has_the_configured_spread():
+    def run(seed):
+        sim = KuavoSim(SimConfig(seed=seed))
+        lift_into_the_air(sim)
+        return [sim.sense() for _ in range(2000)]
+
+    a, b, c = run(3), run(3), run(4)
+    qa = np.array([f.joints.position for f in a])
+    np.testing.assert_array_equal(qa, [f.joints.position for f in b])
+    assert not np.array_equal(qa, [f.joints.position for f in c])
+    noise = NoiseConfig()
+    assert np.std(qa - qa.mean(axis=0)) == pytest.approx(noise.joint_position, rel=0.1)
+    gyro = np.array([f.imu.gyro_I for f in a])
+    assert np.std(gyro) == pytest.approx(noise.gyro, rel=0.1)
+
+
+def test_standing_foot_wrenches_carry_the_weight():
+    sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
+    hold(sim, 1500)
+    total = np.zeros(3)
+    for sole in ("l_sole", "r_sole"):
+        w = sim.foot_wrenches()[sole]
+        R_WS = sim.data.site_xmat[sim.model.site(sole).id].reshape(3, 3)
+        total += R_WS @ w.force_S
+        assert w.in_contact
+    np.testing.assert_allclose(total, [0.0, 0.0, 34.5 * 9.81], atol=0.02 * 34.5 * 9.81)
+
+
+def test_imu_reads_gravity_when_standing():
+    sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
+    frames = hold(sim, 1000)
+    acc = frames[-1].imu.accel_I
+    assert np.linalg.norm(acc) == pytest.approx(9.81, rel=0.01)
+
+
+def test_fall_is_detected_with_a_reason():
+    sim = KuavoSim(SimConfig(fallback="zero"))
+    for _ in range(1500):
+        sim.step(sim.fallback_torques())
+    status = sim.fall_status()
+    assert status.fallen
+    assert "tilt" in status.reason or "base height" in status.reason
+
+
+def test_standing_is_not_a_fall():
+    sim = KuavoSim()
+    hold(sim, 500)
+    assert not sim.fall_status().fallen
+
+
+def test_two_kilohertz_physics():
+    sim = KuavoSim(SimConfig(physics_rate_hz=2000.0, control_rate_hz=500.0))
+    assert sim.config.steps_per_control == 4
+    hold(sim, 250)
+    assert sim.data.time == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize(
+    ("raw", "reason"),
+    [
+        ({"physics_rate_hz": 1500.0}, "physics_rate_hz"),
+        ({"control_rate_hz": 300.0}, "divide"),
+        ({"fallback": "explode"}, "fallback"),
+        ({"nosie": {}}, "unknown key"),
+        ({"noise": {"gyro": "loud"}}, "number"),
+    ],
+)
+def test_config_errors(raw, reason):
+    with pytest.raises(ConfigError, match=reason):
+        from_dict(SimConfig, raw)
+
+
+def test_reset_returns_to_home_at_t0():
+    sim = KuavoSim()
+    hold(sim, 100)
+    sim.reset()
+    assert sim.tick == 0 and sim.time == 0.0
+    np.testing.assert_array_equal(sim.data.qpos, sim.model.key_qpos[sim.kuavo.keyframe_id("home")])
