@@ -6,8 +6,8 @@ hold_controller_node:
     kp.hip_pitch: 300.0
     kp.knee_pitch: 300.0
     kp.ankle_pitch: 200.0
-    kd.hip_yaw: 5.0
-    kd.hip_roll: 20.0
-    kd.hip_pitch: 20.0
-    kd.knee_pitch: 20.0
-    kd.ankle_pitch: 20.0
+    kd.hip_yaw: 3.0
+    kd.hip_roll: 10.0
+    kd.hip_pitch: 10.0
+    kd.knee_pitch: 10.0
+    kd.ankle_pitch: 4.0

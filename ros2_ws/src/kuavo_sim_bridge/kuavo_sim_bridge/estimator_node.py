@@ -19,7 +19,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
-from kuavo_sim_bridge.ros_common import STREAM_QOS, declare_config
+from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, declare_config
 
 SOLES = ("l_sole", "r_sole")
 INPUTS = ("joints", "imu", *SOLES)
@@ -36,6 +36,7 @@ class EstimatorNode(Node):
         self.pending: dict[int, dict] = {}
         self.last_stamp: int | None = None
         self.rejected = 0
+        self.reasons = ReasonLog(self)
         self.dropped = 0
         self.pub = self.create_publisher(Odometry, "/odom", STREAM_QOS)
         self.create_subscription(JointState, "/joint_states", lambda m: self._add(m, "joints"), STREAM_QOS)
@@ -81,7 +82,7 @@ class EstimatorNode(Node):
             state = self.estimator.update(dt, q, qd, quat, gyro, accel, np.repeat(feet, 2))
         except (codec.MessageRejected, EstimatorInputError) as exc:
             self.rejected += 1
-            self.get_logger().warning(f"rejected inputs at t={stamp * 1e-9:.3f} s: {exc}", throttle_duration_sec=1.0)
+            self.reasons.warn("inputs", f"{exc} (t={stamp * 1e-9:.3f} s)")
             return
         self.last_stamp = stamp
         self.pub.publish(

@@ -18,9 +18,12 @@ class HoldGains:
     """PD gains by joint type (the name without the ``l_``/``r_`` prefix).
 
     The ankle stiffness must exceed m g h / 2 ≈ 100 N·m/rad (34.5 kg, CoM 0.6 m
-    above the ankles, two ankles) or the robot topples like an inverted pendulum;
-    the damping of 20 N·m·s/rad settles the fore-aft rocking on the line feet
-    within about 2 s.
+    above the ankles, two ankles) or the robot topples like an inverted pendulum.
+    The damping is a compromise measured in simulation: higher damping settles
+    the fore-aft rocking on the line feet faster but makes the light foot and
+    shank chatter once commands arrive a tick or two late (realtime mode);
+    these gains stay stable with a 2-tick (4 ms) command delay and settle to
+    < 1 mm of base motion within 5 s.
 
     Attributes:
         kp: stiffness [N·m/rad] per joint type.
@@ -38,11 +41,11 @@ class HoldGains:
     )
     kd: dict[str, float] = field(
         default_factory=lambda: {
-            "hip_yaw": 5.0,
-            "hip_roll": 20.0,
-            "hip_pitch": 20.0,
-            "knee_pitch": 20.0,
-            "ankle_pitch": 20.0,
+            "hip_yaw": 3.0,
+            "hip_roll": 10.0,
+            "hip_pitch": 10.0,
+            "knee_pitch": 10.0,
+            "ankle_pitch": 4.0,
         }
     )
 

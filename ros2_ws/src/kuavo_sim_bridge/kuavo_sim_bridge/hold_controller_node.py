@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from kuavo_description.model import load_kuavo
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.hold_controller import HoldGains, JointPdHold
-from kuavo_sim_bridge.ros_common import STREAM_QOS
+from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog
 
 JOINT_TYPES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
 
@@ -37,6 +37,7 @@ class HoldControllerNode(Node):
         self.pub = self.create_publisher(JointState, "/joint_commands", STREAM_QOS)
         self.create_subscription(JointState, "/joint_states", self._on_state, STREAM_QOS)
         self.rejected = 0
+        self.reasons = ReasonLog(self)
         self.get_logger().info("holding 'home' with joint PD (fallback/test controller)")
 
     def _on_state(self, msg: JointState) -> None:
@@ -45,7 +46,7 @@ class HoldControllerNode(Node):
             tau = self.law.torques(self.q_ref, q, qd)
         except (codec.MessageRejected, ValueError) as exc:
             self.rejected += 1
-            self.get_logger().warning(f"rejected /joint_states: {exc}", throttle_duration_sec=1.0)
+            self.reasons.warn("/joint_states", str(exc))
             return
         out = JointState()
         out.header.stamp = msg.header.stamp

@@ -5,6 +5,7 @@ Part of the thin ROS layer (like the ``*_node.py`` files): it imports rclpy.
 
 from __future__ import annotations
 
+import time
 from typing import Any, TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -71,10 +72,35 @@ def diagnostic(node: Node, level: bytes, message: str, values: dict[str, Any]) -
     return array
 
 
+class ReasonLog:
+    """Log every distinct rejection reason, each at most once per ``period`` seconds.
+
+    Garbage arriving at 500 Hz must not flood the log, but a new kind of
+    problem is always reported (the reason's text up to its first digit is the key).
+    """
+
+    def __init__(self, node: Node, period: float = 1.0) -> None:
+        self.node = node
+        self.period = period
+        self.last: dict[str, float] = {}
+        self.suppressed: dict[str, int] = {}
+
+    def warn(self, what: str, reason: str) -> None:
+        key = what + ":" + "".join(ch for ch in reason[:60] if not ch.isdigit())
+        now = time.monotonic()
+        if now - self.last.get(key, -1e9) >= self.period:
+            extra = self.suppressed.pop(key, 0)
+            suffix = f" ({extra} more like it suppressed)" if extra else ""
+            self.node.get_logger().warning(f"rejected {what}: {reason}{suffix}")
+            self.last[key] = now
+        else:
+            self.suppressed[key] = self.suppressed.get(key, 0) + 1
+
+
 def _text(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
     return str(value)
 
 
-__all__ = ["LATCHED_QOS", "STREAM_QOS", "ConfigError", "declare_config", "diagnostic"]
+__all__ = ["LATCHED_QOS", "STREAM_QOS", "ConfigError", "ReasonLog", "declare_config", "diagnostic"]

@@ -38,7 +38,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
-from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, declare_config, diagnostic
+from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, declare_config, diagnostic
 from kuavo_sim_bridge.simulation import CommandRejected, DisturbanceRejected, KuavoSim
 
 MODES = ("lockstep", "realtime")
@@ -62,6 +62,7 @@ class SimNode(Node):
             raise ValueError(f"command_timeout must be positive, got {self.command_timeout}")
         self.sim = KuavoSim(declare_config(self, SimConfig))
         self.names = self.sim.kuavo.joint_names
+        self.reasons = ReasonLog(self)
 
         self.pub_clock = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.pub_joints = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
@@ -100,7 +101,7 @@ class SimNode(Node):
             tau = self.sim.validate_command(codec.joint_efforts(msg, self.names))
         except (codec.MessageRejected, CommandRejected) as exc:
             self.counts["rejected_commands"] += 1
-            self.get_logger().warning(f"rejected /joint_commands: {exc}", throttle_duration_sec=1.0)
+            self.reasons.warn("/joint_commands", str(exc))
             return
         stamp = codec.to_ns(msg.header.stamp)
         self.commands[stamp] = tau
@@ -112,7 +113,7 @@ class SimNode(Node):
             self.sim.add_disturbance(d)
         except (codec.MessageRejected, DisturbanceRejected) as exc:
             self.counts["rejected_disturbances"] += 1
-            self.get_logger().warning(f"rejected /disturbance: {exc}")
+            self.reasons.warn("/disturbance", str(exc))
             return
         self.counts["disturbances"] += 1
         self.get_logger().info(

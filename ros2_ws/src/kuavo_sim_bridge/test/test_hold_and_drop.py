@@ -34,7 +34,7 @@ def test_hold_law_rejects_bad_input(kuavo):
 
 
 def test_home_settles_on_heel_and_toe_of_both_feet(kuavo):
-    trace = simulate_drop(kuavo, drop_height=0.05, duration=3.0)
+    trace = simulate_drop(kuavo, drop_height=0.05, duration=5.0)
     last_half_second = trace.contact[-250:]
     assert last_half_second.all(), "every heel and toe sphere must be in contact"
     assert trace.warnings == 0

@@ -1,0 +1,159 @@
+"""The node graph (sim, estimator, hold controller, recorder) as real processes over DDS."""
+
+import signal
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+from kuavo_bringup import bag_io
+from kuavo_bringup.ros_graph import Graph
+from kuavo_bringup.ros_scenarios import (
+    SIM_TOPICS,
+    DisturbanceSpec,
+    HoldScenario,
+    expectations,
+    hold_graph_nodes,
+    run_hold_scenario,
+)
+from kuavo_description.model import load_kuavo
+from kuavo_sim_bridge.codec import to_time
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+PUSH = DisturbanceSpec(start_time=1.0, duration=0.1, torque_W=(0.0, 20.0, 0.0))
+
+
+def test_stands_ten_seconds_in_lockstep_and_the_bag_is_complete(tmp_path):
+    r = run_hold_scenario(HoldScenario(duration=10.0), tmp_path)
+    assert r.exit_codes == {n: 0 for n in r.exit_codes}, r.output
+    s = r.sim_summary
+    assert s["ticks"] == 5000 and not s["fallen"] and s["timeouts"] == 0, s
+    print(f"\n10 s lockstep graph: wall {r.wall_time:.1f} s, sim RTF {s['rtf']:.2f}")
+    by_rosbags = bag_io.counts_rosbags(r.bag)
+    by_mcap = bag_io.counts_mcap(r.bag)
+    assert by_rosbags == by_mcap
+    for topic in SIM_TOPICS:
+        if topic != "/diagnostics":  # the recorder publishes diagnostics too
+            assert by_rosbags[topic] == s["published"][topic], topic
+    assert by_rosbags["/joint_commands"] == 5000  # one answer per tick
+    assert by_rosbags["/odom"] == 5000  # one estimate per tick
+    assert by_rosbags["/robot_description"] == 1
+    gt = bag_io.odometry_arrays(r.bag, "/ground_truth/odom")
+    assert gt["position"][-1, 2] > 0.55  # still standing at the end
+    odom = bag_io.odometry_arrays(r.bag, "/odom")
+    assert np.abs(odom["position"] - gt["position"]).max() < 0.01  # estimator vs truth, from the bag
+
+
+def joint_trace(tmp_path, seed):
+    r = run_hold_scenario(HoldScenario(duration=3.0, seed=seed, disturbance=PUSH, estimator=False), tmp_path)
+    assert r.exit_codes == {n: 0 for n in r.exit_codes}
+    assert r.sim_summary["disturbances"] == 1
+    return bag_io.joint_state_arrays(r.bag)
+
+
+def test_lockstep_is_deterministic(tmp_path):
+    a = joint_trace(tmp_path / "a", seed=1)
+    b = joint_trace(tmp_path / "b", seed=1)
+    c = joint_trace(tmp_path / "c", seed=2)
+    assert a["position"].shape == (1500, 10)
+    np.testing.assert_allclose(a["position"], b["position"], atol=1e-12, rtol=0)
+    np.testing.assert_allclose(a["velocity"], b["velocity"], atol=1e-12, rtol=0)
+    assert np.abs(a["position"] - c["position"]).max() > 1e-6
+
+
+def test_realtime_mode_reports_rtf_and_missed_ticks(tmp_path):
+    """Realtime runs at the wall clock and counts late commands.
+
+    Standing is not asserted: the joint-PD fallback tolerates about 2 ticks (4 ms)
+    of command delay, and on a loaded 2-core machine rclpy delivers some commands
+    later than that (the count is reported).
+    """
+    r = run_hold_scenario(HoldScenario(duration=3.0, mode="realtime", record=False, estimator=False), tmp_path)
+    assert r.exit_codes == {n: 0 for n in r.exit_codes}
+    s = r.sim_summary
+    assert s["ticks"] == 1500
+    assert 0.5 < s["rtf"] <= 1.05
+    print(f"\nrealtime: RTF {s['rtf']:.3f}, late {s['late']} of {s['ticks']}, timeouts {s['timeouts']}, "
+          f"fallen {s['fallen']}")
+    assert 0 <= s["late"] < s["ticks"]
+
+
+def test_bad_input_is_rejected_and_the_sim_keeps_running(tmp_path):
+    names = load_kuavo().joint_names
+
+    def inject(graph):
+        pub = graph.publisher(JointState, "/joint_commands")
+        bad = [
+            ([*names], [float("nan")] + [0.0] * 9),
+            ([*names], [0.0] * 9),
+            ([*names[:9], "l_wing"], [0.0] * 10),
+            ([*names], [1e6] * 10),
+        ]
+        for joint_names, effort in bad:
+            msg = JointState(name=joint_names, effort=effort)
+            pub.publish(msg)
+        dist = graph.publisher(WrenchStamped, "/disturbance")
+        for frame, force, torque in (("world", 0.0, float("inf")), ("world", 1e6, 0.0), ("base_link", 0.0, 1.0)):
+            msg = WrenchStamped()
+            msg.header.frame_id = frame
+            msg.wrench.force.x = force
+            msg.wrench.torque.y = torque
+            dist.publish(msg)
+        deadline = time.monotonic() + 10
+        while sum("rejected" in line for line in graph.output["sim_node"]) < 7 and time.monotonic() < deadline:
+            graph.spin(0.1)
+
+    r = run_hold_scenario(HoldScenario(duration=1.0, record=False, estimator=False), tmp_path, inject=inject)
+    assert r.exit_codes == {n: 0 for n in r.exit_codes}
+    s = r.sim_summary
+    assert s["rejected_commands"] == 4 and s["rejected_disturbances"] == 3, s
+    assert s["ticks"] == 500 and not s["fallen"] and s["timeouts"] == 0
+    log = "\n".join(r.output["sim_node"])
+    for reason in ("non-finite", "names but", "unknown joint", "peak torque", "force", "torque", "frame_id"):
+        assert reason in log, reason
+
+
+def test_recorder_survives_sigkill_up_to_its_last_flush(tmp_path):
+    s = HoldScenario(duration=0.0, estimator=False)
+    graph = Graph(hold_graph_nodes(s, tmp_path), quiet=True)
+    graph.start()
+    ticks = []
+    try:
+        graph.wait_until_up(expectations(s), timeout=60)
+
+        def on_diag(msg):
+            for st in msg.status:
+                if st.name == "sim_node":
+                    ticks.append(int(next(kv.value for kv in st.values if kv.key == "tick")))
+
+        graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
+        graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
+        graph.spin(4.0)
+        graph.processes["recorder_node"].send_signal(signal.SIGKILL)
+        graph.processes["recorder_node"].wait()
+        published_ticks = ticks[-1]
+    finally:
+        graph.stop()
+    bag = tmp_path / "bag"
+    assert not (bag / "metadata.yaml").exists()  # never finalised
+    counts = bag_io.counts_mcap(bag, stream=True)
+    lost = published_ticks - counts.get("/joint_states", 0)
+    rate = 500.0
+    print(
+        f"\nSIGKILL after {published_ticks} ticks: {counts.get('/joint_states', 0)} joint states readable, "
+        f"{lost} lost ({lost / rate:.2f} s)"
+    )
+    assert counts.get("/joint_states", 0) > 0
+    assert lost / rate < 1.0 + 0.5  # at most one flush period (1 s) plus the recorder's lag
+
+
+def test_disturbance_scheduled_for_later_is_accepted_before_start(tmp_path):
+    r = run_hold_scenario(HoldScenario(duration=2.0, record=False, estimator=False, disturbance=PUSH), tmp_path)
+    assert r.sim_summary["disturbances"] == 1 and not r.sim_summary["fallen"]
+    assert any("torque (0.0, 20.0, 0.0)" in line for line in r.output["sim_node"])
+    _ = to_time  # codec stamps are sim time: the disturbance starts at 1.0 s exactly
