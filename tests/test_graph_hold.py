@@ -78,8 +78,10 @@ def test_realtime_mode_reports_rtf_and_missed_ticks(tmp_path):
     s = r.sim_summary
     assert s["ticks"] == 1500
     assert 0.5 < s["rtf"] <= 1.05
-    print(f"\nrealtime: RTF {s['rtf']:.3f}, late {s['late']} of {s['ticks']}, timeouts {s['timeouts']}, "
-          f"fallen {s['fallen']}")
+    print(
+        f"\nrealtime: RTF {s['rtf']:.3f}, late {s['late']} of {s['ticks']}, timeouts {s['timeouts']}, "
+        f"fallen {s['fallen']}"
+    )
     assert 0 <= s["late"] < s["ticks"]
 
 
@@ -157,3 +159,35 @@ def test_disturbance_scheduled_for_later_is_accepted_before_start(tmp_path):
     assert r.sim_summary["disturbances"] == 1 and not r.sim_summary["fallen"]
     assert any("torque (0.0, 20.0, 0.0)" in line for line in r.output["sim_node"])
     _ = to_time  # codec stamps are sim time: the disturbance starts at 1.0 s exactly
+
+
+def test_kuavo_cmd_talks_to_a_running_graph(tmp_path):
+    """./kuavo cmd publishes a disturbance and calls the sim's services, as ros2cli would."""
+    import subprocess
+
+    from workspace import REPO_ROOT
+
+    s = HoldScenario(duration=2.0, record=False, estimator=False)
+    graph = Graph(hold_graph_nodes(s, tmp_path), quiet=True)
+    graph.start()
+    try:
+        graph.wait_until_up(expectations(s), timeout=60)
+
+        def kuavo_cmd(*args):
+            return subprocess.run(
+                [str(REPO_ROOT / "kuavo"), "cmd", "--domain-id", str(graph.domain_id), *args],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            )
+
+        r = kuavo_cmd("disturbance", "--torque", "0", "5", "0", "--at", "0.5")
+        assert r.returncode == 0, r.stderr
+        r = kuavo_cmd("resume")
+        assert r.returncode == 0 and '"success": true' in r.stdout, r.stdout + r.stderr
+        graph.wait_for_exit("sim_node", timeout=120)
+    finally:
+        graph.stop()
+    log = "\n".join(graph.output["sim_node"])
+    assert "disturbance at t=0.500 s" in log
+    assert "running" in log

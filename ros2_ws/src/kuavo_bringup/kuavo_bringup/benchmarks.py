@@ -61,6 +61,55 @@ def bench_model(quick: bool) -> list[BenchResult]:
     return results
 
 
+def bench_sim(quick: bool) -> list[BenchResult]:
+    """The sim core alone, then the node graph's real-time factor in lockstep (500 Hz and 1 kHz control)."""
+    import tempfile
+    from pathlib import Path
+
+    from kuavo_bringup.ros_scenarios import HoldScenario, run_hold_scenario
+    from kuavo_sim_bridge.hold_controller import JointPdHold
+    from kuavo_sim_bridge.simulation import KuavoSim
+
+    sim = KuavoSim()
+    law = JointPdHold(sim.kuavo.joint_names, sim.torque_limits)
+    q_ref = sim.data.qpos[sim.kuavo.mj_qpos_index].copy()
+
+    def tick() -> None:
+        s = sim.sense()
+        sim.step(law.torques(q_ref, s.joints.position, s.joints.velocity))
+
+    ticks = time_calls(tick, 500 if quick else 5000)
+    per_step = np.median(ticks) / sim.config.steps_per_control
+    results = [
+        summarise(
+            "sim.core_tick",
+            ticks,
+            "us",
+            notes=f"sense + 2 physics steps + PD; {1.0 / per_step:.0f} physics steps/s incl. sensing, "
+            f"in-process RTF {0.002 / np.median(ticks):.1f}",
+        ),
+    ]
+    duration = 2.0 if quick else 10.0
+    for rate in (500.0, 1000.0):
+        with tempfile.TemporaryDirectory() as tmp:
+            r = run_hold_scenario(HoldScenario(duration=duration, control_rate_hz=rate), Path(tmp) / "run")
+        rtf = float(r.sim_summary.get("rtf", float("nan")))
+        results.append(
+            BenchResult(
+                name=f"sim.graph_rtf_{rate:.0f}hz",
+                unit="x",
+                median=rtf,
+                p99=rtf,
+                n=1,
+                paper=None,
+                reference_median=None,
+                notes=f"lockstep graph sim+estimator+hold+recorder, {duration:.0f} s sim, goal >= 1.0 at 500 Hz",
+            )
+        )
+    return results
+
+
 BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "model": bench_model,
+    "sim": bench_sim,
 }

@@ -38,7 +38,10 @@ def bench_main(argv: list[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
-        print("usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model} [ARGS...]", file=sys.stderr)
+        print(
+            "usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model,graph,cmd} [ARGS...]",
+            file=sys.stderr,
+        )
         return 2
     command, rest = argv[0], argv[1:]
     if command == "demo":
@@ -51,6 +54,14 @@ def main(argv: list[str] | None = None) -> int:
         from kuavo_description.calibration import main as calibrate_main
 
         return calibrate_main(rest)
+    if command == "graph":
+        from kuavo_bringup.ros_cli import graph_main
+
+        return graph_main(rest)
+    if command == "cmd":
+        from kuavo_bringup.ros_cli import cmd_main
+
+        return cmd_main(rest)
     if command == "generate-model":
         from kuavo_description.model_builder import main as generate_main
 

@@ -1,0 +1,142 @@
+"""``./kuavo graph`` and ``./kuavo cmd``: run the node graph and talk to it without ros2cli.
+
+``./kuavo graph`` starts the hold scenario (sim, estimator, joint-PD hold
+controller, recorder) as separate processes, streams their logs, and writes
+``runs/<stamp>-graph/`` (bag, sim summary). ``./kuavo cmd`` publishes one
+command into a running graph (same ``ROS_DOMAIN_ID``):
+
+    ./kuavo cmd jump --vx 0.5              # geometry_msgs/Twist on /cmd_jump
+    ./kuavo cmd disturbance --torque 0 20 0 [--force X Y Z] [--at T]
+    ./kuavo cmd reset | pause | resume | step
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import rclpy
+from geometry_msgs.msg import Twist, WrenchStamped
+from std_srvs.srv import SetBool, Trigger
+
+from kuavo_bringup.ros_scenarios import DisturbanceSpec, HoldScenario, run_hold_scenario
+
+
+def graph_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="kuavo graph", description="Run the node graph (hold scenario).")
+    parser.add_argument("--duration", type=float, default=10.0, help="sim seconds")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--control-rate", type=float, default=500.0, help="[Hz]")
+    parser.add_argument(
+        "--push",
+        type=float,
+        nargs=3,
+        metavar=("TX", "TY", "TZ"),
+        default=None,
+        help="torque [N m] on the torso at t=1 s for 0.1 s",
+    )
+    parser.add_argument("--no-record", action="store_true")
+    parser.add_argument("--out", type=Path, default=Path("runs"))
+    args = parser.parse_args(argv)
+    out = args.out / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-graph"
+    push = DisturbanceSpec(1.0, 0.1, torque_W=tuple(args.push)) if args.push else None
+    scenario = HoldScenario(
+        duration=args.duration,
+        mode=args.mode,
+        seed=args.seed,
+        control_rate_hz=args.control_rate,
+        disturbance=push,
+        record=not args.no_record,
+    )
+    result = run_hold_scenario(scenario, out, log=sys.stdout, quiet=False)
+    s = result.sim_summary
+    print(
+        f"[graph] {s.get('ticks', 0)} ticks, sim {s.get('sim_time', 0):.2f} s in {result.wall_time:.1f} s wall, "
+        f"RTF {s.get('rtf', 0):.2f}, timeouts {s.get('timeouts')}, late {s.get('late')}, "
+        f"fallen: {s.get('fall_reason') or 'no'}"
+    )
+    print(f"[graph] exit codes {result.exit_codes}; results in {out}")
+    return 0 if all(rc == 0 for rc in result.exit_codes.values()) and not s.get("fallen", True) else 1
+
+
+def cmd_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="kuavo cmd", description="Send one command to a running graph.")
+    sub = parser.add_subparsers(dest="what", required=True)
+    jump = sub.add_parser("jump", help="jump velocity on /cmd_jump (geometry_msgs/Twist)")
+    jump.add_argument("--vx", type=float, default=0.0, help="forward takeoff velocity [m/s]")
+    jump.add_argument("--vy", type=float, default=0.0, help="lateral takeoff velocity [m/s]")
+    dist = sub.add_parser("disturbance", help="torso wrench on /disturbance (world frame)")
+    dist.add_argument("--force", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("FX", "FY", "FZ"))
+    dist.add_argument("--torque", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("TX", "TY", "TZ"))
+    dist.add_argument("--at", type=float, default=0.0, help="sim time to start [s] (0: now)")
+    for name in ("reset", "pause", "resume", "step"):
+        sub.add_parser(name, help=f"{name} the simulation (sim_node services)")
+    parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    args = parser.parse_args(argv)
+
+    values = [
+        *getattr(args, "force", ()),
+        *getattr(args, "torque", ()),
+        getattr(args, "vx", 0.0),
+        getattr(args, "vy", 0.0),
+        getattr(args, "at", 0.0),
+    ]
+    if not all(math.isfinite(v) for v in values):
+        parser.error("values must be finite")
+    rclpy.init(domain_id=args.domain_id)
+    node = rclpy.create_node("kuavo_cmd")
+    try:
+        if args.what == "jump":
+            msg = Twist()
+            msg.linear.x, msg.linear.y = args.vx, args.vy
+            return _publish_once(node, Twist, "/cmd_jump", msg)
+        if args.what == "disturbance":
+            from kuavo_sim_bridge.codec import to_time
+
+            msg = WrenchStamped()
+            msg.header.frame_id = "world"
+            msg.header.stamp = to_time(args.at)
+            msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = args.force
+            msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = args.torque
+            return _publish_once(node, WrenchStamped, "/disturbance", msg)
+        if args.what in ("pause", "resume"):
+            return _call(node, SetBool, "/sim_node/pause", SetBool.Request(data=args.what == "pause"))
+        return _call(node, Trigger, f"/sim_node/{args.what}", Trigger.Request())
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _publish_once(node, msg_type, topic: str, msg, wait: float = 5.0) -> int:
+    pub = node.create_publisher(msg_type, topic, 10)
+    deadline = time.monotonic() + wait
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    if pub.get_subscription_count() == 0:
+        print(
+            f"no subscriber on {topic} after {wait:.0f} s (is the graph running, same ROS_DOMAIN_ID?)", file=sys.stderr
+        )
+        return 1
+    pub.publish(msg)
+    rclpy.spin_once(node, timeout_sec=0.2)
+    print(f"published on {topic}")
+    return 0
+
+
+def _call(node, srv_type, name: str, request, wait: float = 5.0) -> int:
+    client = node.create_client(srv_type, name)
+    if not client.wait_for_service(timeout_sec=wait):
+        print(f"service {name} not available (is the graph running?)", file=sys.stderr)
+        return 1
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=wait)
+    result = future.result()
+    print(json.dumps({"service": name, "success": result.success, "message": result.message}))
+    return 0 if result.success else 1
