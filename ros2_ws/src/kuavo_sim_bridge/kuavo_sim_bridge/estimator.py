@@ -90,6 +90,8 @@ class BaseEstimator:
         self.initialized = False
         self.x = np.zeros(18)
         self.P = np.eye(18)
+        self._q_cache: dict = {}
+        self._h_cache: dict = {}
 
     def _leg_kinematics(self, joint_position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """p_B_ci (4, 3) and J_B_ci (4, 3, 10) with the base at the origin, unrotated."""
@@ -116,6 +118,42 @@ class BaseEstimator:
             self.x[6 + 3 * i : 9 + 3 * i] = self.x[0:3] + p_W_rel[i]
         self.P = np.diag([1e-4] * 3 + [1e-2] * 3 + [1e-4] * 12)
         self.initialized = True
+
+    def _transition(self, dt: float) -> np.ndarray:
+        F = np.eye(18)
+        F[0:3, 3:6] = dt * np.eye(3)
+        return F
+
+    def _process_noise(self, dt: float, mask: tuple[bool, ...]) -> np.ndarray:
+        key = (dt, mask)
+        if key not in self._q_cache:
+            c = self.config
+            Q = np.zeros((18, 18))
+            Q[0:3, 0:3] = (c.accel_noise * dt * dt) ** 2 * np.eye(3)
+            Q[3:6, 3:6] = (c.accel_noise * dt) ** 2 * np.eye(3)
+            for i, stance in enumerate(mask):
+                sigma = c.contact_position_noise if stance else c.swing_position_noise
+                Q[6 + 3 * i : 9 + 3 * i, 6 + 3 * i : 9 + 3 * i] = sigma**2 * np.eye(3)
+            self._q_cache[key] = Q
+        return self._q_cache[key]
+
+    def _measurement(self, mask: tuple[bool, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """H and the measurement covariance for the stance points in ``mask`` (7 rows each)."""
+        if mask not in self._h_cache:
+            c = self.config
+            rows, variances = [], []
+            for i in (i for i, stance in enumerate(mask) if stance):
+                ci = 6 + 3 * i
+                H = np.zeros((7, 18))
+                H[0:3, 0:3] = -np.eye(3)  # p_ci − p = R p_B_ci
+                H[0:3, ci : ci + 3] = np.eye(3)
+                H[3:6, 3:6] = np.eye(3)  # v = −(ω × r + R J q̇)
+                H[6, ci + 2] = 1.0  # p_ci,z = 0 (flat ground)
+                rows.append(H)
+                variances += [c.kinematic_position_noise**2] * 3 + [c.kinematic_velocity_noise**2] * 3
+                variances.append(c.ground_height_noise**2)
+            self._h_cache[mask] = (np.vstack(rows), np.diag(variances))
+        return self._h_cache[mask]
 
     def update(
         self,
@@ -146,63 +184,48 @@ class BaseEstimator:
         quat = np.asarray(quat_WI_xyzw, dtype=float) / np.linalg.norm(quat_WI_xyzw)
         if not self.initialized:
             self.reset(joint_position, quat)
-        c = self.config
         R_WB = _rotation(quat)
-        omega_W = R_WB @ np.asarray(gyro_I, dtype=float)
+        gyro = np.asarray(gyro_I, dtype=float)
+        omega_W = R_WB @ gyro
 
-        # Predict.
-        F = np.eye(18)
-        F[0:3, 3:6] = dt * np.eye(3)
+        # Predict: p += v dt + a dt²/2, v += a dt, contact points constant.
         a_W = R_WB @ np.asarray(accel_I, dtype=float) + GRAVITY_W
+        F = self._transition(dt)
         self.x = F @ self.x
-        self.x[3:6] += a_W * dt
         self.x[0:3] += 0.5 * a_W * dt * dt
-        Q = np.zeros((18, 18))
-        Q[0:3, 0:3] = (c.accel_noise * dt * dt) ** 2 * np.eye(3)
-        Q[3:6, 3:6] = (c.accel_noise * dt) ** 2 * np.eye(3)
-        for i in range(self.N_POINTS):
-            sigma = c.contact_position_noise if contact[i] else c.swing_position_noise
-            Q[6 + 3 * i : 9 + 3 * i, 6 + 3 * i : 9 + 3 * i] = sigma**2 * np.eye(3)
-        self.P = F @ self.P @ F.T + Q
+        self.x[3:6] += a_W * dt
+        mask = tuple(bool(c) for c in contact)
+        self.P = F @ self.P @ F.T + self._process_noise(dt, mask)
 
-        # Correct with every stance point.
-        p_B, J_B = self._leg_kinematics(np.asarray(joint_position, dtype=float))
-        rows, ys, variances = [], [], []
-        for i in np.flatnonzero(contact):
-            r_W = R_WB @ p_B[i]
-            ci = slice(6 + 3 * i, 9 + 3 * i)
-            H = np.zeros((3, 18))
-            H[:, 0:3] = -np.eye(3)
-            H[:, ci] = np.eye(3)
-            rows.append(H)
-            ys.append(r_W)
-            variances += [c.kinematic_position_noise**2] * 3
-            H = np.zeros((3, 18))
-            H[:, 3:6] = np.eye(3)
-            rows.append(H)
-            ys.append(-(np.cross(omega_W, r_W) + R_WB @ (J_B[i] @ joint_velocity)))
-            variances += [c.kinematic_velocity_noise**2] * 3
-            H = np.zeros((1, 18))
-            H[0, ci.start + 2] = 1.0
-            rows.append(H)
-            ys.append(np.zeros(1))
-            variances.append(c.ground_height_noise**2)
-        if rows:
-            H = np.vstack(rows)
-            y = np.concatenate(ys)
-            S = H @ self.P @ H.T + np.diag(variances)
+        # Correct with every stance point: relative position, zero velocity, ground height.
+        if any(mask):
+            p_B, J_B = self._leg_kinematics(np.asarray(joint_position, dtype=float))
+            r_W = p_B @ R_WB.T  # (4, 3)
+            v_rel_W = (J_B @ np.asarray(joint_velocity, dtype=float)) @ R_WB.T  # (4, 3)
+            v_meas = -(_cross_rows(omega_W, r_W) + v_rel_W)
+            active = np.flatnonzero(contact)
+            y = np.concatenate([np.concatenate([r_W[i], v_meas[i], (0.0,)]) for i in active])
+            H, R_noise = self._measurement(mask)
+            S = H @ self.P @ H.T + R_noise
             K = np.linalg.solve(S, H @ self.P).T
             self.x = self.x + K @ (y - H @ self.x)
-            self.P = (np.eye(18) - K @ H) @ self.P
+            self.P = self.P - K @ H @ self.P
             self.P = 0.5 * (self.P + self.P.T)
         return BaseState(
             p_W_base=self.x[0:3].copy(),
             v_W_base=self.x[3:6].copy(),
             quat_WB_xyzw=quat,
-            omega_B=np.asarray(gyro_I, dtype=float).copy(),
+            omega_B=gyro.copy(),
             contact=contact.copy(),
             position_std=np.sqrt(np.diag(self.P)[0:3]),
         )
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b_i for each row b_i of b (np.cross is slow for small arrays)."""
+    return np.column_stack(
+        (a[1] * b[:, 2] - a[2] * b[:, 1], a[2] * b[:, 0] - a[0] * b[:, 2], a[0] * b[:, 1] - a[1] * b[:, 0])
+    )
 
 
 def _rotation(quat_xyzw: np.ndarray) -> np.ndarray:

@@ -152,8 +152,9 @@ class SimNode(Node):
 
     def publish_tick(self) -> int:
         frame = self.sim.sense()
-        self._publish(self.pub_clock, codec.clock(frame.time), "/clock")
+        # /joint_states first: it is on the critical path (sim -> controller -> sim) in lockstep.
         self._publish(self.pub_joints, codec.joint_state(frame, self.names), "/joint_states")
+        self._publish(self.pub_clock, codec.clock(frame.time), "/clock")
         self._publish(self.pub_imu, codec.imu(frame), "/imu")
         self._publish(self.pub_gt, codec.ground_truth_odometry(frame), "/ground_truth/odom")
         for sole in SOLES:

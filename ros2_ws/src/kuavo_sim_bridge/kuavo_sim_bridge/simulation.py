@@ -249,30 +249,32 @@ class KuavoSim:
     def foot_wrenches(self) -> dict[str, FootWrench]:
         """Sum of the MuJoCo contact forces on each foot, as the ground pushes on it."""
         d = self.data
-        out = {}
-        acc = {name: (np.zeros(3), np.zeros(3)) for name in self._foot_geoms}
+        ncon = d.ncon
         f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            for name, geoms in self._foot_geoms.items():
-                if c.geom1 in geoms or c.geom2 in geoms:
-                    mujoco.mj_contactForce(self.model, d, i, f6)
-                    # Contact frame rows: normal (from geom1 to geom2), then tangents; the force
-                    # acts on geom2, so flip it when the foot is geom1.
-                    f_W = c.frame.reshape(3, 3).T @ f6[:3]
-                    if c.geom1 in geoms:
-                        f_W = -f_W
-                    site = self._sole_sites[name]
-                    force, torque = acc[name]
-                    force += f_W
-                    torque += np.cross(c.pos - d.site_xpos[site], f_W)
-        for name, (force_W, torque_W) in acc.items():
+        sums = {name: np.zeros((2, 3)) for name in self._foot_geoms}  # rows: force_W, moment_W about the sole
+        if ncon:
+            geom1, geom2 = d.contact.geom1[:ncon].tolist(), d.contact.geom2[:ncon].tolist()
+            frames = d.contact.frame[:ncon].reshape(ncon, 3, 3)
+            positions = d.contact.pos[:ncon]
+            for i in range(ncon):
+                for name, geoms in self._foot_geoms.items():
+                    if geom1[i] in geoms or geom2[i] in geoms:
+                        mujoco.mj_contactForce(self.model, d, i, f6)
+                        # Contact frame rows: normal (from geom1 to geom2), then tangents; the
+                        # force acts on geom2, so flip it when the foot is geom1.
+                        f_W = f6[:3] @ frames[i]
+                        if geom1[i] in geoms:
+                            f_W = -f_W
+                        r = positions[i] - d.site_xpos[self._sole_sites[name]]
+                        acc = sums[name]
+                        acc[0] += f_W
+                        acc[1] += (r[1] * f_W[2] - r[2] * f_W[1], r[2] * f_W[0] - r[0] * f_W[2],
+                                   r[0] * f_W[1] - r[1] * f_W[0])
+        out = {}
+        for name, (force_W, torque_W) in sums.items():
             R_WS = d.site_xmat[self._sole_sites[name]].reshape(3, 3)
-            out[name] = FootWrench(
-                force_S=R_WS.T @ force_W,
-                torque_S=R_WS.T @ torque_W,
-                in_contact=bool(force_W[2] > self.config.contact_force_threshold),
-            )
+            out[name] = FootWrench(force_S=force_W @ R_WS, torque_S=torque_W @ R_WS,
+                                   in_contact=bool(force_W[2] > self.config.contact_force_threshold))
         return out
 
     def fall_status(self) -> FallStatus:
