@@ -3,6 +3,8 @@
 import json
 import subprocess
 
+import pytest
+
 from kuavo_bringup.demo import run_demo
 
 from workspace import REPO_ROOT
@@ -19,14 +21,18 @@ def test_demo_function_stands_and_writes_results(tmp_path):
     assert (run / "drop.png").stat().st_size > 10_000
 
 
+@pytest.mark.ros
 def test_demo_program(tmp_path):
     result = subprocess.run(
         [str(REPO_ROOT / "kuavo"), "demo", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "STANDING" in result.stdout
-    (run,) = tmp_path.iterdir()
-    assert {"summary.json", "drop.png"} <= {p.name for p in run.iterdir()}
+    assert "STANDING after the push" in result.stdout
+    drop = next(tmp_path.glob("*-drop"))
+    assert {"summary.json", "drop.png"} <= {p.name for p in drop.iterdir()}
+    graph = next(tmp_path.glob("*-graph"))
+    assert (graph / "bag" / "metadata.yaml").is_file()
+    assert (graph / "sim_summary.json").is_file()
 
 
 def test_bench_quick_writes_json(tmp_path):

@@ -1,15 +1,17 @@
 """``./kuavo demo``: the workspace's main job, in its current size.
 
 Until the closed jumping loop exists, the demo does what can honestly be done
-now: it loads the KUAVO model (Pinocchio and MuJoCo), drops it from 5 cm above
-its ``home`` posture onto the floor, holds it standing with the joint-PD
-fallback law for a few seconds, and writes to ``runs/<timestamp>-drop/``:
+now, in two parts:
 
-* ``summary.json``: model facts, settling height, contacts, peak torques;
-* ``drop.png``: base height, CoM and heel/toe contacts over time;
-* ``keyframes.png``: MuJoCo renderings at release, touchdown and the end.
+1. in-process (core objects + MuJoCo, no DDS): load the KUAVO model, drop it
+   from 5 cm above its ``home`` posture, hold it standing with the joint-PD
+   fallback law, and write ``runs/<timestamp>-drop/`` (``summary.json``,
+   ``drop.png`` with base height, CoM and heel/toe contacts, ``keyframes.png``);
+2. the node graph (sim, estimator, hold controller, recorder as separate
+   processes, lockstep): stand 5 s with a 20 N·m pitch torque on the torso at
+   t = 2 s for 0.1 s, recorded to ``runs/<timestamp>-graph/bag`` (rosbag2 MCAP).
 
-Exit status 0 only if the robot ends standing on all four heel/toe points.
+Exit status 0 only if the robot ends standing in both.
 """
 
 from __future__ import annotations
@@ -106,14 +108,41 @@ def run_demo(out_root: Path, duration: float = 4.0, drop_height: float = 0.05, r
     return 0 if standing else 1
 
 
+def run_graph_part(out_root: Path, duration: float = 5.0) -> int:
+    from kuavo_bringup import bag_io
+    from kuavo_bringup.ros_scenarios import DisturbanceSpec, HoldScenario, run_hold_scenario
+
+    out = out_root / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-graph"
+    print(
+        f"[demo] node graph: sim + estimator + hold controller + recorder, lockstep, {duration:.0f} s, "
+        "20 N·m pitch push at t = 2 s"
+    )
+    push = DisturbanceSpec(start_time=2.0, duration=0.1, torque_W=(0.0, 20.0, 0.0))
+    r = run_hold_scenario(HoldScenario(duration=duration, disturbance=push), out)
+    s = r.sim_summary
+    counts = bag_io.counts_rosbags(r.bag)
+    ok = all(rc == 0 for rc in r.exit_codes.values()) and not s.get("fallen", True)
+    print(
+        f"[demo] {s.get('ticks', 0)} ticks in {r.wall_time:.1f} s wall (sim RTF {s.get('rtf', 0):.2f}), "
+        f"command timeouts {s.get('timeouts')}, fallen: {s.get('fall_reason') or 'no'}"
+    )
+    print(f"[demo] bag {r.bag}: " + ", ".join(f"{t} {n}" for t, n in sorted(counts.items())))
+    print(f"[demo] {'STANDING' if ok else 'NOT STANDING'} after the push")
+    return 0 if ok else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="kuavo demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs"), help="parent folder of the run folder")
     parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds")
     parser.add_argument("--drop-height", type=float, default=0.05, help="[m] above the home posture")
     parser.add_argument("--no-render", action="store_true", help="skip the MuJoCo keyframe picture")
+    parser.add_argument("--no-graph", action="store_true", help="skip the node-graph part")
     args = parser.parse_args(argv)
-    return run_demo(args.out, args.duration, args.drop_height, render=not args.no_render)
+    status = run_demo(args.out, args.duration, args.drop_height, render=not args.no_render)
+    if not args.no_graph:
+        status = max(status, run_graph_part(args.out))
+    return status
 
 
 if __name__ == "__main__":

@@ -268,13 +268,19 @@ class KuavoSim:
                         r = positions[i] - d.site_xpos[self._sole_sites[name]]
                         acc = sums[name]
                         acc[0] += f_W
-                        acc[1] += (r[1] * f_W[2] - r[2] * f_W[1], r[2] * f_W[0] - r[0] * f_W[2],
-                                   r[0] * f_W[1] - r[1] * f_W[0])
+                        acc[1] += (
+                            r[1] * f_W[2] - r[2] * f_W[1],
+                            r[2] * f_W[0] - r[0] * f_W[2],
+                            r[0] * f_W[1] - r[1] * f_W[0],
+                        )
         out = {}
         for name, (force_W, torque_W) in sums.items():
             R_WS = d.site_xmat[self._sole_sites[name]].reshape(3, 3)
-            out[name] = FootWrench(force_S=force_W @ R_WS, torque_S=torque_W @ R_WS,
-                                   in_contact=bool(force_W[2] > self.config.contact_force_threshold))
+            out[name] = FootWrench(
+                force_S=force_W @ R_WS,
+                torque_S=torque_W @ R_WS,
+                in_contact=bool(force_W[2] > self.config.contact_force_threshold),
+            )
         return out
 
     def fall_status(self) -> FallStatus:
