@@ -5,7 +5,6 @@ import time
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
@@ -121,37 +120,29 @@ def test_bad_input_is_rejected_and_the_sim_keeps_running(tmp_path):
 
 
 def test_recorder_survives_sigkill_up_to_its_last_flush(tmp_path):
+    """After SIGKILL the MCAP file is readable up to the recorder's last flush (every 1 s)."""
     s = HoldScenario(duration=0.0, estimator=False)
     graph = Graph(hold_graph_nodes(s, tmp_path), quiet=True)
     graph.start()
-    ticks = []
     try:
         graph.wait_until_up(expectations(s), timeout=60)
-
-        def on_diag(msg):
-            for st in msg.status:
-                if st.name == "sim_node":
-                    ticks.append(int(next(kv.value for kv in st.values if kv.key == "tick")))
-
-        graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
         graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
-        graph.spin(4.0)
+        graph.spin(4.5)
+        killed_at = time.time_ns()
         graph.processes["recorder_node"].send_signal(signal.SIGKILL)
         graph.processes["recorder_node"].wait()
-        published_ticks = ticks[-1]
     finally:
         graph.stop()
     bag = tmp_path / "bag"
     assert not (bag / "metadata.yaml").exists()  # never finalised
     counts = bag_io.counts_mcap(bag, stream=True)
-    lost = published_ticks - counts.get("/joint_states", 0)
-    rate = 500.0
+    lost_s = (killed_at - bag_io.last_log_time_ns(bag)) * 1e-9
     print(
-        f"\nSIGKILL after {published_ticks} ticks: {counts.get('/joint_states', 0)} joint states readable, "
-        f"{lost} lost ({lost / rate:.2f} s)"
+        f"\nSIGKILL: {counts.get('/joint_states', 0)} joint states readable; the last readable message was "
+        f"logged {lost_s:.2f} s before the kill"
     )
-    assert counts.get("/joint_states", 0) > 0
-    assert lost / rate < 1.0 + 0.5  # at most one flush period (1 s) plus the recorder's lag
+    assert counts.get("/joint_states", 0) > 500
+    assert 0.0 <= lost_s < 1.0 + 0.5  # one flush period plus scheduling slack
 
 
 def test_disturbance_scheduled_for_later_is_accepted_before_start(tmp_path):

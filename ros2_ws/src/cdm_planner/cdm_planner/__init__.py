@@ -1,5 +1,7 @@
 """Kinodynamic motion planner (paper Sec. III-A, Eq. 4-7) and the jump trajectory library.
 
-Package layout only so far; the planner core and ``planner_node`` are the
-subject of the planner issue. Depends on ``kuavo_description`` only.
+So far: :mod:`.symbolic_model`, CasADi expressions of the CoM, contact points and
+centroidal momentum A(q) q̇ built from the Pinocchio model tree (checked against
+Pinocchio to 1e-9). The trajectory optimisation, the library and ``planner_node``
+are still to come. Depends on ``kuavo_description`` only.
 """

@@ -50,6 +50,22 @@ def counts_mcap(bag: Path, stream: bool = False) -> dict[str, int]:
     return dict(counts)
 
 
+def last_log_time_ns(bag: Path) -> int:
+    """Newest message log time readable by streaming the MCAP file (works on a truncated file)."""
+    from mcap.records import Message
+    from mcap.stream_reader import StreamReader
+
+    newest = 0
+    with open(mcap_file(bag), "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False, emit_chunks=False).records:
+                if isinstance(record, Message):
+                    newest = max(newest, record.log_time)
+        except Exception:  # truncated file: stop at the last complete record
+            pass
+    return newest
+
+
 def messages(bag: Path, topic: str) -> list:
     """Decoded messages of one topic, in bag order."""
     with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
