@@ -182,3 +182,22 @@ def test_kuavo_cmd_talks_to_a_running_graph(tmp_path):
     log = "\n".join(graph.output["sim_node"])
     assert "disturbance at t=0.500 s" in log
     assert "running" in log
+
+
+def test_sigterm_finalises_the_bag(tmp_path):
+    """SIGTERM (as a process supervisor sends it) closes the bag: metadata.yaml is written."""
+    s = HoldScenario(duration=0.0, estimator=False)
+    graph = Graph(hold_graph_nodes(s, tmp_path), quiet=True)
+    graph.start()
+    try:
+        graph.wait_until_up(expectations(s), timeout=60)
+        graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
+        graph.spin(1.5)
+        graph.processes["recorder_node"].send_signal(signal.SIGTERM)
+        assert graph.processes["recorder_node"].wait(timeout=20) == 0, "\n".join(graph.output["recorder_node"][-20:])
+    finally:
+        graph.stop()
+    bag = tmp_path / "bag"
+    assert (bag / "metadata.yaml").is_file()
+    assert bag_io.counts_rosbags(bag) == bag_io.counts_mcap(bag)
+    assert bag_io.counts_rosbags(bag)["/joint_states"] > 100

@@ -19,7 +19,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
-from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, declare_config
+from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, declare_config, spin
 
 SOLES = ("l_sole", "r_sole")
 INPUTS = ("joints", "imu", *SOLES)
@@ -103,7 +103,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = EstimatorNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from kuavo_description.model import load_kuavo
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.hold_controller import HoldGains, JointPdHold
-from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog
+from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, spin
 
 JOINT_TYPES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
 
@@ -60,7 +60,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = HoldControllerNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -32,7 +32,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic
+from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, spin
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 
@@ -143,7 +143,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = RecorderNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

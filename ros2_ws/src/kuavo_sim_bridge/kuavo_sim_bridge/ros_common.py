@@ -8,8 +8,11 @@ from __future__ import annotations
 import time
 from typing import Any, TypeVar
 
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -72,6 +75,22 @@ def diagnostic(node: Node, level: bytes, message: str, values: dict[str, Any]) -
     return array
 
 
+def spin(node: Node) -> None:
+    """``rclpy.spin`` that ends quietly on SIGINT/SIGTERM.
+
+    rclpy can raise ``RCLError`` ("context is not valid") instead of
+    ``ExternalShutdownException`` when a signal shuts the context down while the
+    executor builds its wait set; that is a shutdown, not a failure.
+    """
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+
+
 class ReasonLog:
     """Log every distinct rejection reason, each at most once per ``period`` seconds.
 
@@ -103,4 +122,12 @@ def _text(value: Any) -> str:
     return str(value)
 
 
-__all__ = ["LATCHED_QOS", "STREAM_QOS", "ConfigError", "ReasonLog", "declare_config", "diagnostic"]
+__all__ = [
+    "LATCHED_QOS",
+    "STREAM_QOS",
+    "ConfigError",
+    "ReasonLog",
+    "declare_config",
+    "diagnostic",
+    "spin",
+]

@@ -29,6 +29,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -268,6 +269,9 @@ def main(args: list[str] | None = None) -> None:
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:  # a signal shut the context down inside spin_once: a shutdown, not a failure
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             summary = node.summary()
