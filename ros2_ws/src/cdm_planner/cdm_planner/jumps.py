@@ -1,0 +1,66 @@
+"""Jump specifications and their contact schedules (typed config of the planner).
+
+ROS-free. A jump is launch stance → flight → landing stance, all four heel/toe
+points together (the paper's predefined contact sequence S). Durations are in
+the config; the knot spacing is Table II's 50 ms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class JumpSpec:
+    """One jump of the trajectory library.
+
+    Attributes:
+        name: library key.
+        takeoff_velocity_x: forward CoM velocity at takeoff [m/s] (Case 2: 0.5 … 2.0).
+        apex_rise: CoM apex above its standing height [m] (None: free; Case 3 ≈ 0.28 m on hardware).
+        launch_duration: stance before takeoff [s].
+        flight_duration: [s].
+        horizon: whole trajectory [s] (Table II: 2 s).
+        dt: knot spacing [s] (Table II: 50 ms).
+    """
+
+    name: str
+    takeoff_velocity_x: float = 0.0
+    apex_rise: float | None = None
+    launch_duration: float = 0.7
+    flight_duration: float = 0.3
+    horizon: float = 2.0
+    dt: float = 0.05
+
+    def __post_init__(self) -> None:
+        values = [self.takeoff_velocity_x, self.launch_duration, self.flight_duration, self.horizon, self.dt]
+        if not all(np.isfinite(values)):
+            raise ValueError(f"jump {self.name}: non-finite values")
+        if self.launch_duration + self.flight_duration >= self.horizon:
+            raise ValueError(f"jump {self.name}: launch + flight must leave time to land within the horizon")
+
+    @property
+    def n_intervals(self) -> int:
+        return round(self.horizon / self.dt)
+
+    @property
+    def takeoff_knot(self) -> int:
+        """Last stance knot before flight."""
+        return round(self.launch_duration / self.dt)
+
+    @property
+    def touchdown_knot(self) -> int:
+        """First stance knot after flight."""
+        return round((self.launch_duration + self.flight_duration) / self.dt)
+
+    def stance(self) -> np.ndarray:
+        """S_[k] for k = 0 … N (True: all four contact points on the ground)."""
+        k = np.arange(self.n_intervals + 1)
+        return (k <= self.takeoff_knot) | (k >= self.touchdown_knot)
+
+
+IN_PLACE = JumpSpec("in_place", takeoff_velocity_x=0.0, apex_rise=0.15, flight_duration=0.35)
+FORWARD = tuple(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5, 2.0))
+LIBRARY = (IN_PLACE, *FORWARD)

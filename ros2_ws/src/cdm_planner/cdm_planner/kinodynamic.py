@@ -1,0 +1,284 @@
+"""Kinodynamic motion planner, paper Sec. III-A, Eq. (4)-(7), solved with CasADi + IPOPT.
+
+ROS-free. Knots k = 0 … N at Δt = 50 ms over 2 s (Table II). Decision variables
+per knot (Eq. 4): q (17: base position, unit quaternion, 10 joints), q̇ (16),
+r, ṙ, r̈, h, ḣ (3 each), contact positions ρ^i and friction-pyramid coefficients
+β^{ij} (4 edges per point, N_d = 16); the contact forces are f^i = Σ_j β^{ij} v^{ij}
+(Eq. 6c, substituted rather than duplicated).
+
+Constraints:
+
+* (5a) [m ṙ; h] = A(q) q̇ (CasADi CMM from the model tree, = Pinocchio to 1e-9);
+* (5b) r = F_r(q); (5c) ρ^i = F_ρ^i(q);
+* (5d) a stance point does not move (ρ_k = ρ_{k−1} when S_k S_{k−1}) and lies on the
+  ground (ρ_z = 0); a swing point moves at most D per knot;
+* (5e) ‖r − ρ^i‖ ≥ ξ_min = 0.4 m;
+* (6a) ḣ = Σ (ρ^i − r) × f^i; (6b) m r̈ = Σ f^i + m g (the paper's Eq. 6b omits g);
+* (6d) β ≥ 0, β = 0 in flight; (6e) ‖f^i‖ ≤ f_max S^i, f_max = 2000 N;
+* joint position limits (Table I);
+* integration (our choice, the paper does not say): ṙ_{k+1} = ṙ_k + r̈_k Δt and
+  h_{k+1} = h_k + ḣ_k Δt (explicit Euler), q_{k+1} = q_k ⊕ q̇_k Δt: base position
+  p += R_k v_B Δt, orientation quat_{k+1} = normalise(quat_k ⊗ [½ ω_B Δt, 1]) (a
+  first-order exponential map that keeps the quaternion unit), joints += q̇ Δt.
+  r itself is not integrated separately: it is F_r(q) at every knot (5b), and
+  m ṙ = A(q) q̇ ties its rate to the joint motion; integrating r a second time from
+  ṙ would over-determine q̇ by the O(Δt²) curvature of F_r and stalls IPOPT;
+* boundary: standing still at q* at k = 0; still, joints at q*, feet flat at k = N;
+* targets at the takeoff knot: forward CoM velocity ṙ_x, and for an in-place jump
+  the apex rise (r_z − r_z,0) + ṙ_z² / 2g.
+
+Cost (7), with weights (the paper gives none; they make the terms comparable):
+Σ_k w_f Σ_i ‖f^i‖² + w_a ‖r̈‖² + w_h ‖ḣ‖² + w_v ‖q̇‖² + w_q ‖q − q*‖².
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from cdm_planner.jumps import JumpSpec
+from cdm_planner.symbolic_model import build_symbolic_kinematics, quat_to_rotation
+from kuavo_description.model import KuavoModel, load_kuavo
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Limits, weights and solver options (Table II where it has them).
+
+    Attributes:
+        f_max: per-point contact force limit [N] (Table II).
+        xi_min: minimum CoM-to-contact distance [m] (Table II).
+        swing_step: D of Eq. (5d), largest move of a swing point per knot [m].
+        friction: μ of the pyramids.
+        w_force, w_acc, w_hdot, w_qdot, w_posture: cost weights of Eq. (7).
+        max_iter, tol: IPOPT options.
+    """
+
+    f_max: float = 2000.0
+    xi_min: float = 0.4
+    swing_step: float = 0.15
+    friction: float = 0.8
+    w_force: float = 1e-4
+    w_acc: float = 1e-2
+    w_hdot: float = 1e-2
+    w_qdot: float = 1e-1
+    w_posture: float = 1.0
+    max_iter: int = 500
+    tol: float = 1e-8
+
+
+@dataclass
+class Trajectory:
+    """A solved jump: arrays over the knots k = 0 … N."""
+
+    spec: JumpSpec
+    t: np.ndarray
+    q: np.ndarray  # (N+1, 17)
+    v: np.ndarray  # (N+1, 16)
+    r: np.ndarray
+    rd: np.ndarray
+    rdd: np.ndarray
+    h: np.ndarray
+    hd: np.ndarray
+    rho: np.ndarray  # (N+1, 4, 3)
+    beta: np.ndarray  # (N+1, 4, 4)
+    f: np.ndarray  # (N+1, 4, 3)
+    stance: np.ndarray  # (N+1,) bool
+    stats: dict = field(default_factory=dict)
+
+
+class PlanningFailed(RuntimeError):
+    """IPOPT did not converge; the message carries its status."""
+
+
+def pyramid_edges(mu: float) -> np.ndarray:
+    """The 4 unit edge vectors v^{ij} of a linearised friction cone (columns), Eq. (6c)."""
+    edges = np.array([[mu, 0, 1], [-mu, 0, 1], [0, mu, 1], [0, -mu, 1]], dtype=float).T
+    return edges / np.linalg.norm(edges, axis=0)
+
+
+def _quat_mul(a: ca.SX, b: ca.SX) -> ca.SX:
+    """Hamilton product of (x, y, z, w) quaternions."""
+    av, aw, bv, bw = a[0:3], a[3], b[0:3], b[3]
+    return ca.vertcat(aw * bv + bw * av + ca.cross(av, bv), aw * bw - ca.dot(av, bv))
+
+
+class KinodynamicPlanner:
+    """Builds Eq. (7) once per jump shape and solves it; the model and its symbols are reused."""
+
+    def __init__(self, config: PlannerConfig | None = None, kuavo: KuavoModel | None = None) -> None:
+        self.config = config or PlannerConfig()
+        self.kuavo = kuavo or load_kuavo()
+        self.sym = build_symbolic_kinematics(self.kuavo)
+        self.mass = self.kuavo.total_mass
+        self.edges = pyramid_edges(self.config.friction)
+
+    def solve(self, spec: JumpSpec, initial_guess: Trajectory | None = None, verbose: bool = False) -> Trajectory:
+        c, kuavo, sym = self.config, self.kuavo, self.sym
+        N, dt = spec.n_intervals, spec.dt
+        S = spec.stance()
+        nq, nv = kuavo.pin_model.nq, kuavo.pin_model.nv
+        opti = ca.Opti()
+        Q = opti.variable(nq, N + 1)
+        V = opti.variable(nv, N + 1)
+        R_ = opti.variable(3, N + 1)
+        RD = opti.variable(3, N + 1)
+        RDD = opti.variable(3, N + 1)
+        H = opti.variable(3, N + 1)
+        HD = opti.variable(3, N + 1)
+        RHO = opti.variable(12, N + 1)
+        B = opti.variable(16, N + 1)
+        E = ca.DM(self.edges)
+        q_star = kuavo.q_nominal
+        joints = kuavo.pin_q_index
+        g = ca.DM([0.0, 0.0, -GRAVITY])
+
+        cost = 0
+        for k in range(N + 1):
+            q, v = Q[:, k], V[:, k]
+            f = [E @ B[4 * i : 4 * i + 4, k] for i in range(4)]
+            rho = [RHO[3 * i : 3 * i + 3, k] for i in range(4)]
+            hG = sym.momentum(q, v)
+            opti.subject_to(hG[0:3] == self.mass * RD[:, k])  # (5a)
+            opti.subject_to(hG[3:6] == H[:, k])
+            opti.subject_to(R_[:, k] == sym.com(q))  # (5b)
+            opti.subject_to(ca.vec(sym.frame_positions(q).T) == RHO[:, k])  # (5c)
+            torque = sum(ca.cross(rho[i] - R_[:, k], f[i]) for i in range(4))
+            opti.subject_to(HD[:, k] == torque)  # (6a)
+            opti.subject_to(self.mass * RDD[:, k] == sum(f) + self.mass * g)  # (6b) with gravity
+            opti.subject_to(opti.bounded(0.0, B[:, k], c.f_max if S[k] else 0.0))  # (6d), flight: f = 0
+            for i in range(4):
+                if S[k]:
+                    opti.subject_to(ca.sumsqr(f[i]) <= c.f_max**2)  # (6e)
+                    opti.subject_to(rho[i][2] == 0.0)  # stance point on the ground
+                opti.subject_to(ca.sumsqr(R_[:, k] - rho[i]) >= c.xi_min**2)  # (5e)
+                if k > 0:
+                    prev = RHO[3 * i : 3 * i + 3, k - 1]
+                    if S[k] and S[k - 1]:
+                        opti.subject_to(rho[i] == prev)  # (5d) no sliding
+                    else:
+                        opti.subject_to(ca.sumsqr(rho[i] - prev) <= c.swing_step**2)  # (5d)
+            opti.subject_to(opti.bounded(kuavo.position_lower, q[joints], kuavo.position_upper))
+            cost += c.w_force * sum(ca.sumsqr(fi) for fi in f) + c.w_acc * ca.sumsqr(RDD[:, k])
+            cost += c.w_hdot * ca.sumsqr(HD[:, k]) + c.w_qdot * ca.sumsqr(v)
+            cost += c.w_posture * ca.sumsqr(q[joints] - q_star[joints])
+            if k == N:
+                break
+            # Integration.
+            opti.subject_to(RD[:, k + 1] == RD[:, k] + RDD[:, k] * dt)
+            opti.subject_to(H[:, k + 1] == H[:, k] + HD[:, k] * dt)
+            quat = q[3:7]
+            R_WB = quat_to_rotation(quat)
+            opti.subject_to(Q[0:3, k + 1] == q[0:3] + R_WB @ v[0:3] * dt)
+            dq = ca.vertcat(0.5 * v[3:6] * dt, 1.0)
+            nxt = _quat_mul(quat, dq)
+            opti.subject_to(Q[3:7, k + 1] == nxt / ca.norm_2(nxt))
+            opti.subject_to(Q[joints, k + 1] == q[joints] + v[kuavo.pin_v_index] * dt)
+
+        # Boundary conditions: standing still at q* at the start; still, joints at q*, level at the end.
+        opti.subject_to(Q[:, 0] == q_star)
+        opti.subject_to(V[:, 0] == 0)
+        opti.subject_to(V[:, N] == 0)
+        opti.subject_to(Q[joints, N] == q_star[joints])
+        opti.subject_to(Q[3:7, N] == q_star[3:7])
+        opti.subject_to(RDD[:, N] == 0)
+        to = spec.takeoff_knot
+        opti.subject_to(RD[0, to] == spec.takeoff_velocity_x)
+        opti.subject_to(RD[1, to] == 0.0)
+        r0_z = float(np.asarray(sym.com(q_star)).ravel()[2])
+        if spec.apex_rise is not None:
+            opti.subject_to((R_[2, to] - r0_z) + RD[2, to] ** 2 / (2 * GRAVITY) == spec.apex_rise)
+        opti.minimize(cost)
+
+        self._initial_guess(opti, spec, initial_guess, Q, V, R_, RD, RDD, H, HD, RHO, B)
+        opti.solver(
+            "ipopt",
+            {"print_time": False},
+            {
+                "max_iter": c.max_iter,
+                "tol": c.tol,
+                "print_level": 5 if verbose else 0,
+                "sb": "yes",
+                "mu_strategy": "adaptive",
+            },
+        )
+        started = time.perf_counter()
+        try:
+            sol = opti.solve()
+        except RuntimeError as exc:
+            stats = opti.stats()
+            raise PlanningFailed(
+                f"{spec.name}: IPOPT {stats.get('return_status')} after {stats.get('iter_count')} iterations ({exc})"
+            ) from exc
+        elapsed = time.perf_counter() - started
+        stats = sol.stats()
+        val = {
+            name: np.asarray(sol.value(x)).T
+            for name, x in {
+                "q": Q,
+                "v": V,
+                "r": R_,
+                "rd": RD,
+                "rdd": RDD,
+                "h": H,
+                "hd": HD,
+                "rho": RHO,
+                "beta": B,
+            }.items()
+        }
+        beta = val["beta"].reshape(N + 1, 4, 4)
+        return Trajectory(
+            spec=spec,
+            t=np.arange(N + 1) * dt,
+            q=val["q"],
+            v=val["v"],
+            r=val["r"],
+            rd=val["rd"],
+            rdd=val["rdd"],
+            h=val["h"],
+            hd=val["hd"],
+            rho=val["rho"].reshape(N + 1, 4, 3),
+            beta=beta,
+            f=np.einsum("ij,kpj->kpi", self.edges, beta),
+            stance=S,
+            stats={
+                "status": stats["return_status"],
+                "iterations": stats["iter_count"],
+                "solve_time_s": elapsed,
+                "cost": float(sol.value(cost)),
+                "warm_started": initial_guess is not None,
+            },
+        )
+
+    def _initial_guess(self, opti, spec, guess, Q, V, R_, RD, RDD, H, HD, RHO, B) -> None:
+        if guess is not None and guess.q.shape[0] == spec.n_intervals + 1:
+            for var, arr in (
+                (Q, guess.q),
+                (V, guess.v),
+                (R_, guess.r),
+                (RD, guess.rd),
+                (RDD, guess.rdd),
+                (H, guess.h),
+                (HD, guess.hd),
+                (RHO, guess.rho.reshape(len(guess.t), -1)),
+                (B, guess.beta.reshape(len(guess.t), -1)),
+            ):
+                opti.set_initial(var, arr.T)
+            return
+        N = spec.n_intervals
+        q_star = self.kuavo.q_nominal
+        com = np.asarray(self.sym.com(q_star)).ravel()
+        rho = np.asarray(self.sym.frame_positions(q_star))
+        S = spec.stance()
+        per_edge = self.mass * GRAVITY / 4 / 4 / self.edges[2, 0]
+        opti.set_initial(Q, np.tile(q_star, (N + 1, 1)).T)
+        opti.set_initial(R_, np.tile(com, (N + 1, 1)).T)
+        opti.set_initial(RHO, np.tile(rho.ravel(), (N + 1, 1)).T)
+        opti.set_initial(B, np.outer(np.full(16, per_edge), S.astype(float)))
+        for var in (V, RD, RDD, H, HD):
+            opti.set_initial(var, 0.0)
