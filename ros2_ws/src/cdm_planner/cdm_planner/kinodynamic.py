@@ -108,8 +108,23 @@ def _quat_mul(a: ca.SX, b: ca.SX) -> ca.SX:
     return ca.vertcat(aw * bv + bw * av + ca.cross(av, bv), aw * bw - ca.dot(av, bv))
 
 
+@dataclass
+class _Problem:
+    """One built NLP (a contact schedule), re-solved with new targets and initial guesses."""
+
+    opti: ca.Opti
+    variables: dict[str, ca.MX]
+    cost: ca.MX
+    takeoff_velocity_x: ca.MX
+    apex_rise: ca.MX | None
+
+
 class KinodynamicPlanner:
-    """Builds Eq. (7) once per jump shape and solves it; the model and its symbols are reused."""
+    """Eq. (7): the NLP is built once per contact schedule and re-solved for new targets.
+
+    Targets (takeoff velocity, apex rise) are Opti parameters, so a warm start from a
+    library entry only costs IPOPT's iterations, not a rebuild.
+    """
 
     def __init__(self, config: PlannerConfig | None = None, kuavo: KuavoModel | None = None) -> None:
         self.config = config or PlannerConfig()
@@ -117,8 +132,12 @@ class KinodynamicPlanner:
         self.sym = build_symbolic_kinematics(self.kuavo)
         self.mass = self.kuavo.total_mass
         self.edges = pyramid_edges(self.config.friction)
+        self._problems: dict[tuple, _Problem] = {}
 
-    def solve(self, spec: JumpSpec, initial_guess: Trajectory | None = None, verbose: bool = False) -> Trajectory:
+    def _key(self, spec: JumpSpec) -> tuple:
+        return (spec.n_intervals, spec.dt, tuple(spec.stance().tolist()), spec.takeoff_knot, spec.apex_rise is None)
+
+    def _build(self, spec: JumpSpec) -> _Problem:
         c, kuavo, sym = self.config, self.kuavo, self.sym
         N, dt = spec.n_intervals, spec.dt
         S = spec.stance()
@@ -132,12 +151,12 @@ class KinodynamicPlanner:
         H = opti.variable(3, N + 1)
         HD = opti.variable(3, N + 1)
         RHO = opti.variable(12, N + 1)
-        B = opti.variable(16, N + 1)
-        E = ca.DM(self.edges)
+        B = opti.variable(16, N + 1)  # β in units of the robot's weight m g (scaling for IPOPT)
+        weight = self.mass * GRAVITY
+        E = ca.DM(self.edges) * weight
         q_star = kuavo.q_nominal
         joints = kuavo.pin_q_index
         g = ca.DM([0.0, 0.0, -GRAVITY])
-
         cost = 0
         for k in range(N + 1):
             q, v = Q[:, k], V[:, k]
@@ -151,11 +170,14 @@ class KinodynamicPlanner:
             torque = sum(ca.cross(rho[i] - R_[:, k], f[i]) for i in range(4))
             opti.subject_to(HD[:, k] == torque)  # (6a)
             opti.subject_to(self.mass * RDD[:, k] == sum(f) + self.mass * g)  # (6b) with gravity
-            opti.subject_to(opti.bounded(0.0, B[:, k], c.f_max if S[k] else 0.0))  # (6d), flight: f = 0
+            opti.subject_to(opti.bounded(0.0, B[:, k], c.f_max / weight if S[k] else 0.0))  # (6d), flight: f = 0
             for i in range(4):
                 if S[k]:
                     opti.subject_to(ca.sumsqr(f[i]) <= c.f_max**2)  # (6e)
-                    opti.subject_to(rho[i][2] == 0.0)  # stance point on the ground
+                if S[k] and (k == 0 or not S[k - 1]):
+                    # On the ground at the start of each stance phase; (5d) keeps it there
+                    # (imposing it at every stance knot too would make the equalities dependent).
+                    opti.subject_to(rho[i][2] == 0.0)
                 opti.subject_to(ca.sumsqr(R_[:, k] - rho[i]) >= c.xi_min**2)  # (5e)
                 if k > 0:
                     prev = RHO[3 * i : 3 * i + 3, k - 1]
@@ -185,29 +207,45 @@ class KinodynamicPlanner:
         opti.subject_to(V[:, 0] == 0)
         opti.subject_to(V[:, N] == 0)
         opti.subject_to(Q[joints, N] == q_star[joints])
-        opti.subject_to(Q[3:7, N] == q_star[3:7])
+        opti.subject_to(Q[3:6, N] == q_star[3:6])  # level torso: the vector part (the norm fixes w)
         opti.subject_to(RDD[:, N] == 0)
         to = spec.takeoff_knot
-        opti.subject_to(RD[0, to] == spec.takeoff_velocity_x)
+        v_takeoff = opti.parameter()
+        opti.subject_to(RD[0, to] == v_takeoff)
         opti.subject_to(RD[1, to] == 0.0)
         r0_z = float(np.asarray(sym.com(q_star)).ravel()[2])
+        apex = None
         if spec.apex_rise is not None:
-            opti.subject_to((R_[2, to] - r0_z) + RD[2, to] ** 2 / (2 * GRAVITY) == spec.apex_rise)
+            apex = opti.parameter()
+            opti.subject_to((R_[2, to] - r0_z) + RD[2, to] ** 2 / (2 * GRAVITY) == apex)
         opti.minimize(cost)
-
-        self._initial_guess(opti, spec, initial_guess, Q, V, R_, RD, RDD, H, HD, RHO, B)
         opti.solver(
             "ipopt",
-            {"print_time": False},
-            {
-                "max_iter": c.max_iter,
-                "tol": c.tol,
-                "print_level": 5 if verbose else 0,
-                "sb": "yes",
-                "mu_strategy": "adaptive",
-            },
+            {"print_time": False, "expand": True},
+            {"max_iter": c.max_iter, "tol": c.tol, "print_level": 0, "sb": "yes", "mu_strategy": "adaptive"},
         )
+        variables = {"q": Q, "v": V, "r": R_, "rd": RD, "rdd": RDD, "h": H, "hd": HD, "rho": RHO, "beta": B}
+        return _Problem(opti, variables, cost, v_takeoff, apex)
+
+    def solve(self, spec: JumpSpec, initial_guess: Trajectory | None = None) -> Trajectory:
+        """Solve ``spec``; ``initial_guess`` (e.g. the nearest library entry) warm-starts IPOPT.
+
+        Raises:
+            PlanningFailed: IPOPT did not converge (the status is in the message).
+        """
+        key = self._key(spec)
         started = time.perf_counter()
+        if key not in self._problems:
+            self._problems[key] = self._build(spec)
+        problem = self._problems[key]
+        built = time.perf_counter()
+        opti, var = problem.opti, problem.variables
+        opti.set_value(problem.takeoff_velocity_x, spec.takeoff_velocity_x)
+        if problem.apex_rise is not None:
+            opti.set_value(problem.apex_rise, spec.apex_rise)
+        self._initial_guess(opti, spec, initial_guess, var)
+        N = spec.n_intervals
+
         try:
             sol = opti.solve()
         except RuntimeError as exc:
@@ -215,26 +253,13 @@ class KinodynamicPlanner:
             raise PlanningFailed(
                 f"{spec.name}: IPOPT {stats.get('return_status')} after {stats.get('iter_count')} iterations ({exc})"
             ) from exc
-        elapsed = time.perf_counter() - started
+        elapsed = time.perf_counter() - built
         stats = sol.stats()
-        val = {
-            name: np.asarray(sol.value(x)).T
-            for name, x in {
-                "q": Q,
-                "v": V,
-                "r": R_,
-                "rd": RD,
-                "rdd": RDD,
-                "h": H,
-                "hd": HD,
-                "rho": RHO,
-                "beta": B,
-            }.items()
-        }
-        beta = val["beta"].reshape(N + 1, 4, 4)
+        val = {name: np.asarray(sol.value(x)).T for name, x in var.items()}
+        beta = val["beta"].reshape(N + 1, 4, 4) * self.mass * GRAVITY  # back to newtons
         return Trajectory(
             spec=spec,
-            t=np.arange(N + 1) * dt,
+            t=np.arange(N + 1) * spec.dt,
             q=val["q"],
             v=val["v"],
             r=val["r"],
@@ -245,17 +270,19 @@ class KinodynamicPlanner:
             rho=val["rho"].reshape(N + 1, 4, 3),
             beta=beta,
             f=np.einsum("ij,kpj->kpi", self.edges, beta),
-            stance=S,
+            stance=spec.stance(),
             stats={
                 "status": stats["return_status"],
                 "iterations": stats["iter_count"],
                 "solve_time_s": elapsed,
-                "cost": float(sol.value(cost)),
+                "build_time_s": built - started,
+                "cost": float(sol.value(problem.cost)),
                 "warm_started": initial_guess is not None,
             },
         )
 
-    def _initial_guess(self, opti, spec, guess, Q, V, R_, RD, RDD, H, HD, RHO, B) -> None:
+    def _initial_guess(self, opti: ca.Opti, spec: JumpSpec, guess: Trajectory | None, var: dict) -> None:
+        Q, V, R_, RD, RDD, H, HD, RHO, B = (var[k] for k in ("q", "v", "r", "rd", "rdd", "h", "hd", "rho", "beta"))
         if guess is not None and guess.q.shape[0] == spec.n_intervals + 1:
             for var, arr in (
                 (Q, guess.q),
@@ -275,7 +302,7 @@ class KinodynamicPlanner:
         com = np.asarray(self.sym.com(q_star)).ravel()
         rho = np.asarray(self.sym.frame_positions(q_star))
         S = spec.stance()
-        per_edge = self.mass * GRAVITY / 4 / 4 / self.edges[2, 0]
+        per_edge = 1.0 / 4 / 4 / self.edges[2, 0]  # weight units
         opti.set_initial(Q, np.tile(q_star, (N + 1, 1)).T)
         opti.set_initial(R_, np.tile(com, (N + 1, 1)).T)
         opti.set_initial(RHO, np.tile(rho.ravel(), (N + 1, 1)).T)
