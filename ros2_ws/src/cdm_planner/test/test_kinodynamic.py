@@ -85,3 +85,17 @@ def test_joint_limits_and_target(solved):
         assert apex == pytest.approx(spec.apex_rise, rel=0.02)
     assert tr.rd[k, 0] == pytest.approx(spec.takeoff_velocity_x, abs=0.02 * max(spec.takeoff_velocity_x, 0.1))
     np.testing.assert_allclose(np.linalg.norm(tr.q[:, 3:7], axis=1), 1.0, atol=1e-9)
+
+
+def test_warm_start_from_a_neighbour_converges_fast(planner):
+    """Re-solving for a new takeoff velocity from the 1 m/s solution (primal and dual) takes few iterations."""
+    import dataclasses
+
+    base = planner.solve(FORWARD[1])
+    for v in (0.75, 1.25):
+        spec = dataclasses.replace(FORWARD[1], name=f"forward_{v}", takeoff_velocity_x=v)
+        tr = planner.solve(spec, initial_guess=base)
+        assert tr.stats["status"] == "Solve_Succeeded" and tr.stats["warm_started"]
+        assert tr.stats["iterations"] < 50, tr.stats
+        assert tr.rd[spec.takeoff_knot, 0] == pytest.approx(v, rel=0.02)
+        print(f"\nwarm {v} m/s from 1.0 m/s: {tr.stats['iterations']} iterations, {tr.stats['solve_time_s']:.2f} s")
