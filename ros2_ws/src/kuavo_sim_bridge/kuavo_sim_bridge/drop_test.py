@@ -16,7 +16,9 @@ import mujoco
 import numpy as np
 
 from kuavo_description.model import KuavoModel
+from kuavo_sim_bridge.config import NoiseConfig, SimConfig
 from kuavo_sim_bridge.hold_controller import HoldGains, JointPdHold
+from kuavo_sim_bridge.simulation import KuavoSim
 
 
 @dataclass(frozen=True)
@@ -61,21 +63,17 @@ def simulate_drop(
     control_rate: float = 500.0,
     gains: HoldGains | None = None,
 ) -> DropTrace:
-    """Run the drop; deterministic (no noise, no randomness)."""
-    model = kuavo.mj_model
-    data = kuavo.create_mj_data("home")
+    """Run the drop on :class:`KuavoSim` with noise off; deterministic."""
+    sim = KuavoSim(SimConfig(control_rate_hz=control_rate, noise=NoiseConfig(enabled=False)), kuavo)
+    model, data = sim.model, sim.data
     data.qpos[2] += drop_height
     mujoco.mj_forward(model, data)
     q_ref = data.qpos[kuavo.mj_qpos_index].copy()
     hold = JointPdHold(kuavo.joint_names, kuavo.torque_limits, gains)
-    steps_per_control = max(1, round(1.0 / (control_rate * model.opt.timestep)))
     n = round(duration * control_rate)
     rec = {k: [] for k in ("t", "z", "com", "contact", "tau", "qpos")}
     for _ in range(n):
-        tau = hold.torques(q_ref, data.qpos[kuavo.mj_qpos_index], data.qvel[kuavo.mj_qvel_index])
-        data.ctrl[kuavo.mj_actuator_index] = tau
-        for _ in range(steps_per_control):
-            mujoco.mj_step(model, data)
+        tau = sim.step(hold.torques(q_ref, data.qpos[kuavo.mj_qpos_index], data.qvel[kuavo.mj_qvel_index]))
         rec["t"].append(data.time)
         rec["z"].append(data.qpos[2])
         rec["com"].append(data.subtree_com[kuavo.base_body_id].copy())

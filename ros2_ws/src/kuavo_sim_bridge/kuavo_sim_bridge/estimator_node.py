@@ -9,17 +9,15 @@ subscribes to /ground_truth/odom.
 from __future__ import annotations
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
-from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, declare_config, spin
+from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, declare_config, run_node
 
 SOLES = ("l_sole", "r_sole")
 INPUTS = ("joints", "imu", *SOLES)
@@ -99,17 +97,7 @@ class EstimatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = EstimatorNode()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(EstimatorNode, args)
 
 
 if __name__ == "__main__":

@@ -8,16 +8,14 @@ safe mode other controllers fall back to. Each command carries the stamp of the
 
 from __future__ import annotations
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kuavo_description.model import load_kuavo
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.hold_controller import HoldGains, JointPdHold
-from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, spin
+from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, run_node
 
 JOINT_TYPES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
 
@@ -56,17 +54,7 @@ class HoldControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = HoldControllerNode()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(HoldControllerNode, args)
 
 
 if __name__ == "__main__":

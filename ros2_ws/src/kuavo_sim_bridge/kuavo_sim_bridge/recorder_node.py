@@ -22,17 +22,15 @@ import sys
 import time
 from pathlib import Path
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, spin
+from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, run_node
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 
@@ -139,18 +137,7 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RecorderNode()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(RecorderNode, args, on_exit=RecorderNode.close)
 
 
 if __name__ == "__main__":

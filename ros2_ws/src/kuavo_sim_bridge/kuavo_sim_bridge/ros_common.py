@@ -1,4 +1,5 @@
-"""ROS-layer helpers shared by the nodes: QoS profiles, typed config <-> ROS parameters, diagnostics.
+"""ROS-layer helpers shared by the nodes: QoS profiles, typed config <-> ROS parameters, diagnostics,
+and the spin/main boilerplate.
 
 Part of the thin ROS layer (like the ``*_node.py`` files): it imports rclpy.
 """
@@ -91,6 +92,23 @@ def spin(node: Node) -> None:
             raise
 
 
+def run_node(node_class: type[Node], args: list[str] | None = None, on_exit=None) -> None:
+    """The Jazzy ``main``: init, construct, spin until SIGINT/SIGTERM, ``on_exit(node)``, clean up."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
 class ReasonLog:
     """Log every distinct rejection reason, each at most once per ``period`` seconds.
 
@@ -129,5 +147,6 @@ __all__ = [
     "ReasonLog",
     "declare_config",
     "diagnostic",
+    "run_node",
     "spin",
 ]

@@ -62,6 +62,7 @@ class SimNode(Node):
         if not self.command_timeout > 0:
             raise ValueError(f"command_timeout must be positive, got {self.command_timeout}")
         self.sim = KuavoSim(declare_config(self, SimConfig))
+        self.ticks_per_diagnostic = max(1, round(self.sim.config.control_rate_hz / self.diagnostics_rate))
         self.names = self.sim.kuavo.joint_names
         self.reasons = ReasonLog(self)
 
@@ -160,8 +161,7 @@ class SimNode(Node):
         self._publish(self.pub_gt, codec.ground_truth_odometry(frame), "/ground_truth/odom")
         for sole in SOLES:
             self._publish(self.pub_feet[sole], codec.foot_wrench(frame, sole), f"/foot_contact/{sole}")
-        ticks_per_diag = max(1, round(self.sim.config.control_rate_hz / self.diagnostics_rate))
-        if self.sim.tick % ticks_per_diag == 0:
+        if self.sim.tick % self.ticks_per_diagnostic == 0:
             self._publish(self.pub_diag, self._diagnostics(), "/diagnostics")
         return codec.to_ns(codec.to_time(frame.time))
 
