@@ -9,6 +9,8 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <!-- Python dependencies (numpy, scipy, pin, mujoco, casadi, osqp, ...) are pinned
        once for the workspace in requirements.lock at the repository root. -->
 

@@ -61,6 +61,6 @@ class JumpSpec:
         return (k <= self.takeoff_knot) | (k >= self.touchdown_knot)
 
 
-IN_PLACE = JumpSpec("in_place", takeoff_velocity_x=0.0, apex_rise=0.15, flight_duration=0.35)
+IN_PLACE = JumpSpec("in_place", takeoff_velocity_x=0.0, apex_rise=0.10, flight_duration=0.3)
 FORWARD = tuple(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5, 2.0))
 LIBRARY = (IN_PLACE, *FORWARD)

@@ -16,6 +16,10 @@ Constraints:
 * (6a) ḣ = Σ (ρ^i − r) × f^i; (6b) m r̈ = Σ f^i + m g (the paper's Eq. 6b omits g);
 * (6d) β ≥ 0, β = 0 in flight; (6e) ‖f^i‖ ≤ f_max S^i, f_max = 2000 N;
 * joint position limits (Table I);
+* joint torques within a fraction of Table I's peak torques (the paper's "within the
+  hardware capabilities"): |τ_j(q_k, q̇_k, q̈_k, f_k)| ≤ c τ_max,j with τ from the
+  symbolic inverse dynamics (RNEA with the contact forces) and q̈_k = (q̇_{k+1} − q̇_k)/Δt
+  (q̈_N = 0); :mod:`cdm_planner.joint_torques` recomputes them with Pinocchio;
 * integration (our choice, the paper does not say): ṙ_{k+1} = ṙ_k + r̈_k Δt and
   h_{k+1} = h_k + ḣ_k Δt (explicit Euler), q_{k+1} = q_k ⊕ q̇_k Δt: base position
   p += R_k v_B Δt, orientation quat_{k+1} = normalise(quat_k ⊗ [½ ω_B Δt, 1]) (a
@@ -55,6 +59,7 @@ class PlannerConfig:
         xi_min: minimum CoM-to-contact distance [m] (Table II).
         swing_step: D of Eq. (5d), largest move of a swing point per knot [m].
         friction: μ of the pyramids.
+        torque_fraction: c of the torque limits, |τ| ≤ c τ_max (margin for the controllers' feedback).
         w_force, w_acc, w_hdot, w_qdot, w_posture: cost weights of Eq. (7).
         max_iter, tol: IPOPT options.
     """
@@ -63,6 +68,7 @@ class PlannerConfig:
     xi_min: float = 0.4
     swing_step: float = 0.15
     friction: float = 0.8
+    torque_fraction: float = 0.9
     w_force: float = 1e-4
     w_acc: float = 1e-2
     w_hdot: float = 1e-2
@@ -118,14 +124,18 @@ class _Problem:
     cost: ca.MX
     takeoff_velocity_x: ca.MX
     apex_rise: ca.MX | None
-    mode: str  # "cold" or "warm": the IPOPT options the solver was last created with
+    mode: str  # "cold" or "warm": the IPOPT options of its solver
+    solver_ready: bool = False  # IPOPT (and CasADi's expansion of the NLP) is created on the first solve
 
 
 class KinodynamicPlanner:
     """Eq. (7): the NLP is built once per contact schedule and re-solved for new targets.
 
     Targets (takeoff velocity, apex rise) are Opti parameters, so a warm start from a
-    library entry only costs IPOPT's iterations, not a rebuild.
+    library entry only costs IPOPT's iterations, not a rebuild. Cold and warm starts use
+    different IPOPT options, so each schedule has one NLP per mode; the first solve of
+    each pays for CasADi's expansion of the NLP (``stats["solver_setup"]``, ~10 s here);
+    a node does that at start-up by re-solving its library entries.
     """
 
     def __init__(self, config: PlannerConfig | None = None, kuavo: KuavoModel | None = None) -> None:
@@ -136,8 +146,18 @@ class KinodynamicPlanner:
         self.edges = pyramid_edges(self.config.friction)
         self._problems: dict[tuple, _Problem] = {}
 
-    def _key(self, spec: JumpSpec) -> tuple:
-        return (spec.n_intervals, spec.dt, tuple(spec.stance().tolist()), spec.takeoff_knot, spec.apex_rise is None)
+    def _key(self, spec: JumpSpec, mode: str) -> tuple:
+        schedule = (spec.n_intervals, spec.dt, tuple(spec.stance().tolist()), spec.takeoff_knot)
+        return (*schedule, spec.apex_rise is None, mode)
+
+    def _problem(self, spec: JumpSpec, mode: str) -> _Problem:
+        key = self._key(spec, mode)
+        if key not in self._problems:
+            problem = self._build(spec)
+            problem.opti.solver("ipopt", {"print_time": False, "expand": True}, self._ipopt_options(mode))
+            problem.mode = mode
+            self._problems[key] = problem
+        return self._problems[key]
 
     def _build(self, spec: JumpSpec) -> _Problem:
         c, kuavo, sym = self.config, self.kuavo, self.sym
@@ -159,6 +179,7 @@ class KinodynamicPlanner:
         q_star = kuavo.q_nominal
         joints = kuavo.pin_q_index
         g = ca.DM([0.0, 0.0, -GRAVITY])
+        tau_max = ca.DM(np.asarray(kuavo.torque_limits, dtype=float))
         cost = 0
         for k in range(N + 1):
             q, v = Q[:, k], V[:, k]
@@ -188,6 +209,9 @@ class KinodynamicPlanner:
                     else:
                         opti.subject_to(ca.sumsqr(rho[i] - prev) <= c.swing_step**2)  # (5d)
             opti.subject_to(opti.bounded(kuavo.position_lower, q[joints], kuavo.position_upper))
+            qdd = (V[:, k + 1] - v) / dt if k < N else ca.DM.zeros(nv)
+            tau = sym.inverse_dynamics(q, v, qdd, ca.horzcat(*f))[kuavo.pin_v_index] / tau_max
+            opti.subject_to(opti.bounded(-c.torque_fraction, tau, c.torque_fraction))
             cost += c.w_force * sum(ca.sumsqr(fi) for fi in f) + c.w_acc * ca.sumsqr(RDD[:, k])
             cost += c.w_hdot * ca.sumsqr(HD[:, k]) + c.w_qdot * ca.sumsqr(v)
             cost += c.w_posture * ca.sumsqr(q[joints] - q_star[joints])
@@ -230,21 +254,15 @@ class KinodynamicPlanner:
         Raises:
             PlanningFailed: IPOPT did not converge (the status is in the message).
         """
-        key = self._key(spec)
         started = time.perf_counter()
-        if key not in self._problems:
-            self._problems[key] = self._build(spec)
-        problem = self._problems[key]
-        built = time.perf_counter()
+        mode = "warm" if initial_guess is not None else "cold"
+        problem = self._problem(spec, mode)
+        setup = not problem.solver_ready
         opti, var = problem.opti, problem.variables
         opti.set_value(problem.takeoff_velocity_x, spec.takeoff_velocity_x)
         if problem.apex_rise is not None:
             opti.set_value(problem.apex_rise, spec.apex_rise)
         self._initial_guess(opti, spec, initial_guess, var)
-        mode = "warm" if initial_guess is not None else "cold"
-        if problem.mode != mode:
-            opti.solver("ipopt", {"print_time": False, "expand": True}, self._ipopt_options(mode))
-            problem.mode = mode
         N = spec.n_intervals
 
         try:
@@ -252,9 +270,11 @@ class KinodynamicPlanner:
         except RuntimeError as exc:
             stats = opti.stats()
             raise PlanningFailed(
-                f"{spec.name}: IPOPT {stats.get('return_status')} after {stats.get('iter_count')} iterations ({exc})"
+                f"{spec.name}: IPOPT {stats.get('return_status')} after {stats.get('iter_count')} iterations"
             ) from exc
-        elapsed = time.perf_counter() - built
+        finally:
+            problem.solver_ready = True
+        elapsed = time.perf_counter() - started
         stats = sol.stats()
         val = {name: np.asarray(sol.value(x)).T for name, x in var.items()}
         multipliers = np.asarray(sol.value(opti.lam_g)).ravel()
@@ -276,8 +296,8 @@ class KinodynamicPlanner:
             stats={
                 "status": stats["return_status"],
                 "iterations": stats["iter_count"],
-                "solve_time_s": elapsed,
-                "build_time_s": built - started,
+                "wall_time_s": elapsed,
+                "solver_setup": setup,
                 "cost": float(sol.value(problem.cost)),
                 "warm_started": initial_guess is not None,
             },

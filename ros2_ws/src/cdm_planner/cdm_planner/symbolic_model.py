@@ -6,7 +6,10 @@ builds the same quantities as CasADi SX expressions for the planner of Eq. (4)-(
 
 * F_r(q): whole-body CoM r (Eq. 5b);
 * F_ρ^i(q): the contact points ρ^i (Eq. 5c) and any other frame's position;
-* H = A(q) q̇: centroidal momentum [h; m ṙ] about the CoM, world-aligned (Eq. 2, 5a).
+* H = A(q) q̇: centroidal momentum [h; m ṙ] about the CoM, world-aligned (Eq. 2, 5a);
+* τ = ID(q, q̇, q̈, f): inverse dynamics (Eq. 1, M q̈ + b − Σ J_iᵀ f^i) with point forces
+  at the contact points, by the recursive Newton-Euler algorithm, for the planner's
+  torque limits.
 
 Conventions are Pinocchio's: q = [p_W_base, quat_WB (x, y, z, w), joints] (the
 quaternion is used as given: callers keep it unit-norm), v = [v_B, ω_B, joint
@@ -90,6 +93,7 @@ class SymbolicKinematics:
     frame_positions: ca.Function
     momentum: ca.Function
     cmm: ca.Function
+    inverse_dynamics: ca.Function
 
 
 def build_symbolic_kinematics(
@@ -159,6 +163,9 @@ def build_symbolic_kinematics(
         j = frame.parentJoint
         p_W_frames[name] = p[j] + R[j] @ ca.DM(frame.placement.translation)
     A = ca.jacobian(h_G, v)
+    a = ca.SX.sym("a", model.nv)
+    f_ext = ca.SX.sym("f", 3, len(frames))
+    tau = _recursive_newton_euler(model, frames, a, f_ext, q, v, R, p, w, vel, c)
     return SymbolicKinematics(
         q=q,
         v=v,
@@ -172,4 +179,65 @@ def build_symbolic_kinematics(
         ),
         momentum=ca.Function("momentum", [q, v], [h_G], ["q", "v"], ["h_G"]),
         cmm=ca.Function("cmm", [q], [A], ["q"], ["A"]),
+        inverse_dynamics=ca.Function("inverse_dynamics", [q, v, a, f_ext], [tau], ["q", "v", "a", "f"], ["tau"]),
     )
+
+
+def _recursive_newton_euler(model, frames, a, f_ext, q, v, R, p, w, vel, c) -> ca.SX:
+    """RNEA in world-aligned vectors: forward pass for accelerations, backward pass for wrenches.
+
+    Per body i (joint frame origin p_i, CoM c_i, e_i = c_i − p_i, s_i the world joint axis):
+
+        α_i = α_λ + ω_λ × s_i q̇_i + s_i q̈_i,
+        a_i = a_λ + α_λ × (p_i − p_λ) + ω_λ × (ω_λ × (p_i − p_λ)),
+        F_i = m_i (a_i + α_i × e_i + ω_i × (ω_i × e_i) − g) − Σ f_ext,
+        n_i = I_i α_i + ω_i × I_i ω_i + e_i × F_i − Σ (ρ − p_i) × f_ext   (about p_i),
+
+    children's (F, n) added to the parent about its origin; τ_i = s_iᵀ n_i (+ armature q̈_i).
+    The free flyer's a holds the derivative of the base-frame twist, so its origin
+    acceleration is R_B (v̇_B + ω_B × v_B).
+    """
+    n = model.njoints
+    gravity = ca.DM(model.gravity.linear)
+    alpha, acc, axis_W = [None] * n, [None] * n, [None] * n
+    for i in range(1, n):
+        joint, parent = model.joints[i], model.parents[i]
+        iv = joint.idx_v
+        if joint.shortname() == "JointModelFreeFlyer":
+            v_lin, v_ang = v[iv : iv + 3], v[iv + 3 : iv + 6]
+            alpha[i] = R[i] @ a[iv + 3 : iv + 6]
+            acc[i] = R[i] @ (a[iv : iv + 3] + ca.cross(v_ang, v_lin))
+            continue
+        axis_W[i] = R[parent] @ ca.DM(model.jointPlacements[i].rotation) @ ca.DM(_joint_axis(joint))
+        d = p[i] - p[parent]
+        alpha[i] = alpha[parent] + ca.cross(w[parent], axis_W[i]) * v[iv] + axis_W[i] * a[iv]
+        acc[i] = acc[parent] + ca.cross(alpha[parent], d) + ca.cross(w[parent], ca.cross(w[parent], d))
+
+    force, moment = [None] * n, [None] * n
+    for i in range(1, n):
+        inertia = model.inertias[i]
+        e = c[i] - p[i]
+        a_com = acc[i] + ca.cross(alpha[i], e) + ca.cross(w[i], ca.cross(w[i], e))
+        I_W = R[i] @ ca.DM(inertia.inertia) @ R[i].T
+        force[i] = inertia.mass * (a_com - gravity)
+        moment[i] = I_W @ alpha[i] + ca.cross(w[i], I_W @ w[i]) + ca.cross(e, force[i])
+    for k, name in enumerate(frames):
+        frame = model.frames[model.getFrameId(name)]
+        j = frame.parentJoint
+        point = p[j] + R[j] @ ca.DM(frame.placement.translation)
+        force[j] -= f_ext[:, k]
+        moment[j] -= ca.cross(point - p[j], f_ext[:, k])
+
+    tau = ca.SX.zeros(model.nv)
+    for i in range(n - 1, 0, -1):
+        joint, parent = model.joints[i], model.parents[i]
+        iv = joint.idx_v
+        if joint.shortname() == "JointModelFreeFlyer":
+            tau[iv : iv + 3] = R[i].T @ force[i]
+            tau[iv + 3 : iv + 6] = R[i].T @ moment[i]
+        else:
+            tau[iv] = ca.dot(axis_W[i], moment[i])
+        if parent > 0:
+            force[parent] += force[i]
+            moment[parent] += moment[i] + ca.cross(p[i] - p[parent], force[i])
+    return tau + ca.DM(np.asarray(model.armature)) * a

@@ -44,6 +44,23 @@ def test_com_contact_points_and_momentum_match_pinocchio(kuavo, sym):
     assert np.all(worst <= TOL), dict(zip(("com", "contacts", "A q̇", "A"), worst, strict=True))
 
 
+def test_inverse_dynamics_matches_pinocchio(kuavo, sym):
+    """τ = RNEA(q, q̇, q̈) − Σ J_iᵀ f_i (world-aligned point Jacobians), armature included."""
+    model, data = kuavo.pin_model, kuavo.create_pin_data()
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for q, v in states(kuavo):
+        a = rng.normal(scale=10.0, size=model.nv)
+        f = rng.normal(scale=200.0, size=(3, 4))
+        expected = pin.rnea(model, data, q, v, a).copy()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for i, frame_id in enumerate(kuavo.contact_frame_ids):
+            expected -= pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[:3].T @ f[:, i]
+        worst = max(worst, np.abs(np.asarray(sym.inverse_dynamics(q, v, a, f)).ravel() - expected).max())
+    assert worst <= TOL * 100, worst  # torques are O(100 N·m): 1e-7 N·m is 1e-9 relative
+
+
 def test_the_oracle_would_see_a_wrong_axis(kuavo):
     """Flip the left knee axis in a copy of the model: the symbolic contact points must differ."""
     model = kuavo.pin_model.copy()

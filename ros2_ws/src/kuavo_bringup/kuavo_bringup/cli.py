@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
         print(
-            "usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model,graph,cmd} [ARGS...]",
+            "usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model,plan-library,graph,cmd} [ARGS...]",
             file=sys.stderr,
         )
         return 2
@@ -62,6 +62,10 @@ def main(argv: list[str] | None = None) -> int:
         from kuavo_bringup.ros_cli import cmd_main
 
         return cmd_main(rest)
+    if command == "plan-library":
+        from cdm_planner.library import main as library_main
+
+        return library_main(rest)
     if command == "generate-model":
         from kuavo_description.model_builder import main as generate_main
 

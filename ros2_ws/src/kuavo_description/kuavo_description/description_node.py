@@ -7,19 +7,14 @@ robot_state_publisher does, so late joiners (the bag recorder, viewers) get it.
 
 from __future__ import annotations
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from kuavo_description.model import mjcf_path, urdf_path
+from kuavo_description.ros_common import LATCHED_QOS, run_node
 
 FORMATS = ("urdf", "mjcf")
-
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class DescriptionNode(Node):
@@ -35,7 +30,7 @@ class DescriptionNode(Node):
         if fmt not in FORMATS:
             raise ValueError(f"parameter format must be one of {FORMATS}, got {fmt!r}")
         path = urdf_path() if fmt == "urdf" else mjcf_path(scene=False)
-        self._publisher = self.create_publisher(String, "/robot_description", LATCHED)
+        self._publisher = self.create_publisher(String, "/robot_description", LATCHED_QOS)
         self._publisher.publish(String(data=path.read_text()))
         self.get_logger().info(f"latched {fmt} from {path} on /robot_description")
 
@@ -47,20 +42,7 @@ class DescriptionNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = DescriptionNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:  # a signal shut the context down inside spin: a shutdown, not a failure
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(DescriptionNode, args)
 
 
 if __name__ == "__main__":

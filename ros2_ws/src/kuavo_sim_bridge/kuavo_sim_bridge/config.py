@@ -1,20 +1,15 @@
 """Typed configuration of the simulation bridge, loaded from YAML; unknown keys are errors.
 
-ROS-free. One frozen dataclass per component (STYLE.md 4). The node YAML files in
+ROS-free. One frozen dataclass per component (STYLE.md 4), loaded with
+:func:`kuavo_description.typed_config.from_dict`. The node YAML files in
 ``config/`` hold the same fields under ``ros__parameters``.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
 
-T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration value is unknown, missing or out of range."""
+from kuavo_description.typed_config import ConfigError
 
 
 @dataclass(frozen=True)
@@ -84,57 +79,3 @@ class SimConfig:
     @property
     def steps_per_control(self) -> int:
         return round(self.physics_rate_hz / self.control_rate_hz)
-
-
-def from_dict(cls: type[T], raw: dict[str, Any] | None, where: str = "") -> T:
-    """Build a (nested) config dataclass from a dict, rejecting unknown keys and wrong types."""
-    raw = dict(raw or {})
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(raw) - set(fields))
-    if unknown:
-        raise ConfigError(f"unknown key(s) {unknown} in {where or cls.__name__}; known: {sorted(fields)}")
-    kwargs = {}
-    for name, value in raw.items():
-        f = fields[name]
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        if dataclasses.is_dataclass(default):
-            kwargs[name] = from_dict(type(default), value, f"{where}{name}.")
-        elif isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ConfigError(f"{where}{name} must be true/false, got {value!r}")
-            kwargs[name] = value
-        elif isinstance(default, float):
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ConfigError(f"{where}{name} must be a number, got {value!r}")
-            kwargs[name] = float(value)
-        elif isinstance(default, int):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ConfigError(f"{where}{name} must be an integer, got {value!r}")
-            kwargs[name] = value
-        else:
-            kwargs[name] = type(default)(value)
-    return cls(**kwargs)
-
-
-def flatten(config: Any, prefix: str = "") -> dict[str, Any]:
-    """Dataclass -> flat ``{"noise.gyro": 0.005, ...}`` (ROS parameter names)."""
-    out = {}
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        if dataclasses.is_dataclass(value):
-            out.update(flatten(value, f"{prefix}{f.name}."))
-        else:
-            out[f"{prefix}{f.name}"] = value
-    return out
-
-
-def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
-    """Inverse of :func:`flatten` for plain dicts."""
-    out: dict[str, Any] = {}
-    for key, value in flat.items():
-        node = out
-        *parents, leaf = key.split(".")
-        for p in parents:
-            node = node.setdefault(p, {})
-        node[leaf] = value
-    return out

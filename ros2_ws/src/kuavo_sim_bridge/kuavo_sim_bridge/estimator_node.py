@@ -15,9 +15,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
+from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, run_node
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
-from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, declare_config, run_node
 
 SOLES = ("l_sole", "r_sole")
 INPUTS = ("joints", "imu", *SOLES)

@@ -13,9 +13,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kuavo_description.model import load_kuavo
+from kuavo_description.ros_common import STREAM_QOS, ReasonLog, run_node
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.hold_controller import HoldGains, JointPdHold
-from kuavo_sim_bridge.ros_common import STREAM_QOS, ReasonLog, run_node
 
 JOINT_TYPES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
 

@@ -30,7 +30,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, run_node
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, run_node
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 

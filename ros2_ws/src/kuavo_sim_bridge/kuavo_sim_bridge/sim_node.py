@@ -37,9 +37,9 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, declare_config, diagnostic
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
-from kuavo_sim_bridge.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, declare_config, diagnostic
 from kuavo_sim_bridge.simulation import CommandRejected, DisturbanceRejected, KuavoSim
 
 MODES = ("lockstep", "realtime")

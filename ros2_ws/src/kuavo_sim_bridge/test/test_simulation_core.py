@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from kuavo_sim_bridge.config import ConfigError, NoiseConfig, SimConfig, from_dict
+from kuavo_description.typed_config import ConfigError, from_dict
+from kuavo_sim_bridge.config import NoiseConfig, SimConfig
 from kuavo_sim_bridge.hold_controller import JointPdHold
 from kuavo_sim_bridge.simulation import CommandRejected, Disturbance, DisturbanceRejected, KuavoSim
 

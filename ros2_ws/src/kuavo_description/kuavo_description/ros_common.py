@@ -17,7 +17,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from kuavo_sim_bridge.config import ConfigError, flatten, from_dict, unflatten
+from kuavo_description.typed_config import ConfigError, flatten, from_dict, unflatten
 
 T = TypeVar("T")
 

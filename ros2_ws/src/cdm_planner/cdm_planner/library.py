@@ -1,0 +1,279 @@
+"""The trajectory library (Sec. IV-C): generated offline, stored as versioned data files, looked up at run time.
+
+ROS-free. ``./kuavo plan-library`` solves every jump of :data:`cdm_planner.jumps.LIBRARY`
+from IPOPT's cold start and writes, into ``cdm_planner/library/`` of the source tree
+(installed to ``share/cdm_planner/library``):
+
+* ``<name>.npz``: the solution's arrays over the knots (t, q, v, r, ṙ, r̈, h, ḣ, ρ, β, f,
+  stance) and IPOPT's constraint multipliers (for warm starts);
+* ``<name>.png``: CoM, momentum, forces, joint torques and the contact schedule;
+* ``index.yaml``: format version, the fingerprint of the model and planner
+  configuration the library was solved with, and per entry its spec, the file's
+  SHA-256, the solver statistics, the Pinocchio joint-torque check
+  (:mod:`cdm_planner.joint_torques`) and the jump's measured targets.
+
+:meth:`TrajectoryLibrary.load` refuses a library whose format, files or
+fingerprint do not match, so a stale library is an error, not a silent
+wrong warm start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cdm_planner.joint_torques import inverse_dynamics_torques
+from cdm_planner.jumps import LIBRARY, JumpSpec
+from cdm_planner.kinodynamic import GRAVITY, KinodynamicPlanner, PlannerConfig, Trajectory
+from cdm_planner.verification import verify
+from kuavo_description.model import urdf_path
+
+FORMAT_VERSION = 1
+PACKAGE_NAME = "cdm_planner"
+INDEX_FILE = "index.yaml"
+_ARRAYS = ("t", "q", "v", "r", "rd", "rdd", "h", "hd", "rho", "beta", "f", "stance")
+
+
+class LibraryError(RuntimeError):
+    """The library is missing, malformed or was generated for another model or planner configuration."""
+
+
+def source_library_dir() -> Path:
+    """``cdm_planner/library`` in the source tree (where ``./kuavo plan-library`` writes)."""
+    return Path(__file__).resolve().parents[1] / "library"
+
+
+def library_dir() -> Path:
+    """The installed ``share/cdm_planner/library`` when the workspace is built and sourced, else the source tree."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+        try:
+            share = Path(get_package_share_directory(PACKAGE_NAME)) / "library"
+            if (share / INDEX_FILE).exists():
+                return share
+        except (PackageNotFoundError, OSError):
+            pass
+    except ImportError:
+        pass
+    return source_library_dir()
+
+
+def fingerprint(config: PlannerConfig) -> str:
+    """SHA-256 over what a stored solution depends on: format version, URDF and planner configuration."""
+    digest = hashlib.sha256()
+    digest.update(f"format={FORMAT_VERSION}\n".encode())
+    digest.update(urdf_path().read_bytes())
+    digest.update(json.dumps(dataclasses.asdict(config), sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def save_trajectory(trajectory: Trajectory, path: Path) -> None:
+    arrays = {name: getattr(trajectory, name) for name in _ARRAYS}
+    if trajectory.multipliers is not None:
+        arrays["multipliers"] = trajectory.multipliers
+    with path.open("wb") as stream:
+        np.savez(stream, **arrays)
+
+
+def load_trajectory(path: Path, spec: JumpSpec, stats: dict | None = None) -> Trajectory:
+    with np.load(path) as data:
+        arrays = {name: np.array(data[name]) for name in _ARRAYS}
+        multipliers = np.array(data["multipliers"]) if "multipliers" in data else None
+    if arrays["t"].shape != (spec.n_intervals + 1,):
+        raise LibraryError(f"{path}: {arrays['t'].shape[0]} knots, the spec {spec.name} has {spec.n_intervals + 1}")
+    return Trajectory(spec=spec, **arrays, stats=dict(stats or {}), multipliers=multipliers)
+
+
+def jump_targets(trajectory: Trajectory) -> dict[str, float]:
+    """What the jump achieves at takeoff: forward velocity and ballistic apex rise of the CoM."""
+    k = trajectory.spec.takeoff_knot
+    r, rd = trajectory.r, trajectory.rd
+    return {
+        "takeoff_velocity_x": float(rd[k, 0]),
+        "takeoff_velocity_z": float(rd[k, 2]),
+        "apex_rise": float(r[k, 2] - r[0, 2] + max(rd[k, 2], 0.0) ** 2 / (2 * GRAVITY)),
+        "flight_distance": float(r[trajectory.spec.touchdown_knot, 0] - r[k, 0]),
+        "final_x": float(r[-1, 0] - r[0, 0]),
+    }
+
+
+@dataclass(frozen=True)
+class LibraryEntry:
+    """One row of ``index.yaml``."""
+
+    spec: JumpSpec
+    file: str
+    sha256: str
+    solver: dict
+    torque_peak_ratio: dict[str, float]
+    targets: dict[str, float]
+
+
+class TrajectoryLibrary:
+    """The stored library, checked against the running model and planner configuration."""
+
+    def __init__(self, directory: Path, entries: tuple[LibraryEntry, ...], index: dict) -> None:
+        self.directory = directory
+        self.entries = entries
+        self.index = index
+        self._cache: dict[str, Trajectory] = {}
+
+    @classmethod
+    def load(cls, directory: Path | None = None, config: PlannerConfig | None = None) -> TrajectoryLibrary:
+        """Read ``index.yaml`` and check format, files and fingerprint.
+
+        Raises:
+            LibraryError: missing or mismatched; the message says how to regenerate.
+        """
+        directory = Path(directory or library_dir())
+        index_path = directory / INDEX_FILE
+        regenerate = "regenerate it with ./kuavo plan-library"
+        if not index_path.exists():
+            raise LibraryError(f"no trajectory library at {directory}; {regenerate}")
+        index = yaml.safe_load(index_path.read_text())
+        if not isinstance(index, dict) or index.get("format_version") != FORMAT_VERSION:
+            raise LibraryError(
+                f"{index_path}: format version {index.get('format_version') if isinstance(index, dict) else None}, "
+                f"this code reads {FORMAT_VERSION}; {regenerate}"
+            )
+        expected = fingerprint(config or PlannerConfig())
+        if index.get("fingerprint") != expected:
+            raise LibraryError(
+                f"{index_path} was solved for another model or planner configuration "
+                f"(fingerprint {str(index.get('fingerprint'))[:12]}…, now {expected[:12]}…); {regenerate}"
+            )
+        entries = []
+        for raw in index.get("entries", []):
+            path = directory / raw["file"]
+            if not path.exists() or _sha256(path) != raw["sha256"]:
+                raise LibraryError(f"{path} is missing or does not match its SHA-256 in {INDEX_FILE}; {regenerate}")
+            entries.append(
+                LibraryEntry(
+                    spec=JumpSpec(**raw["spec"]),
+                    file=raw["file"],
+                    sha256=raw["sha256"],
+                    solver=dict(raw["solver"]),
+                    torque_peak_ratio=dict(raw["torque_peak_ratio"]),
+                    targets=dict(raw["targets"]),
+                )
+            )
+        if not entries:
+            raise LibraryError(f"{index_path} lists no entries; {regenerate}")
+        return cls(directory, tuple(entries), index)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(e.spec.name for e in self.entries)
+
+    def entry(self, name: str) -> LibraryEntry:
+        for e in self.entries:
+            if e.spec.name == name:
+                return e
+        raise KeyError(f"no library entry {name!r}; entries: {', '.join(self.names)}")
+
+    def trajectory(self, name: str) -> Trajectory:
+        """The stored solution of entry ``name`` (loaded once)."""
+        if name not in self._cache:
+            e = self.entry(name)
+            self._cache[name] = load_trajectory(self.directory / e.file, e.spec, stats=e.solver)
+        return self._cache[name]
+
+    def nearest(self, spec: JumpSpec) -> LibraryEntry:
+        """The entry with the same kind of jump (apex target or not) and the closest takeoff velocity."""
+        same_kind = [e for e in self.entries if (e.spec.apex_rise is None) == (spec.apex_rise is None)]
+        if not same_kind:
+            raise LibraryError(f"the library has no entry of the kind of {spec.name}")
+        return min(same_kind, key=lambda e: abs(e.spec.takeoff_velocity_x - spec.takeoff_velocity_x))
+
+
+def generate(
+    specs: tuple[JumpSpec, ...] = LIBRARY,
+    directory: Path | None = None,
+    planner: KinodynamicPlanner | None = None,
+    plots: bool = True,
+    log=print,
+) -> Path:
+    """Solve ``specs`` from a cold start, write arrays, plots and ``index.yaml``; return the index path.
+
+    Raises:
+        cdm_planner.kinodynamic.PlanningFailed: an entry did not converge (nothing is written then).
+    """
+    directory = Path(directory or source_library_dir())
+    planner = planner or KinodynamicPlanner()
+    solved = []
+    for spec in specs:
+        log(f"solving {spec.name} …")
+        trajectory = planner.solve(spec)
+        torques = inverse_dynamics_torques(planner.kuavo, trajectory.q, trajectory.v, trajectory.f, spec.dt)
+        s = trajectory.stats
+        log(
+            f"  {s['status']} in {s['iterations']} iterations, {s['wall_time_s']:.1f} s; "
+            f"peak |τ|/τ_max {torques.peak_ratio.max():.2f}"
+        )
+        solved.append((trajectory, torques))
+    directory.mkdir(parents=True, exist_ok=True)
+    entries = []
+    for trajectory, torques in solved:
+        spec = trajectory.spec
+        path = directory / f"{spec.name}.npz"
+        save_trajectory(trajectory, path)
+        if plots:
+            from cdm_planner.library_plots import plot_trajectory
+
+            plot_trajectory(trajectory, torques, directory / f"{spec.name}.png")
+        s = trajectory.stats
+        entries.append(
+            {
+                "spec": dataclasses.asdict(spec),
+                "file": path.name,
+                "sha256": _sha256(path),
+                "solver": {
+                    "status": s["status"],
+                    "iterations": int(s["iterations"]),
+                    "wall_time_s": round(float(s["wall_time_s"]), 3),
+                    "cost": float(s["cost"]),
+                },
+                "torque_peak_ratio": torques.summary(),
+                "verification": verify(trajectory, planner.kuavo, planner.config).as_dict(),
+                "base_wrench_max": [round(float(x), 3) for x in np.abs(torques.base_wrench).max(axis=0)],
+                "targets": {k: round(v, 6) for k, v in jump_targets(trajectory).items()},
+            }
+        )
+    index = {
+        "format_version": FORMAT_VERSION,
+        "fingerprint": fingerprint(planner.config),
+        "planner_config": dataclasses.asdict(planner.config),
+        "entries": entries,
+    }
+    index_path = directory / INDEX_FILE
+    header = "# Generated by ./kuavo plan-library (cdm_planner.library); do not edit by hand.\n"
+    index_path.write_text(header + yaml.safe_dump(index, sort_keys=False, allow_unicode=True))
+    log(f"wrote {len(entries)} entries to {directory}")
+    return index_path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``./kuavo plan-library``: regenerate the library (about a minute on two cores)."""
+    parser = argparse.ArgumentParser(prog="kuavo plan-library", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=None, help=f"directory (default: {source_library_dir()})")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    args = parser.parse_args(argv)
+    generate(LIBRARY, args.out, plots=not args.no_plots)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

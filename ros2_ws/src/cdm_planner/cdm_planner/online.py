@@ -1,0 +1,130 @@
+"""Run-time planning (Sec. IV-C): a commanded jump velocity → a re-solved Eq. (7) plan, placed where the robot stands.
+
+ROS-free. The commanded takeoff velocity picks the library entry of the same
+kind (v_x = 0: the in-place jump; 0 < v_x ≤ 2 m/s: the forward jumps) nearest
+in velocity; its primal and dual solution warm-start IPOPT on the NLP of the
+commanded velocity. The result is in the jump frame (standing at the origin,
+facing +x) and :func:`place_in_world` moves it to the estimated base pose.
+
+Supported commands: v_x ∈ [0, 2] m/s forward (the span of Case 2's library),
+v_y = 0 (the library has no sideways jumps). Anything else, or a non-finite
+value, raises :class:`CommandRejected` with the reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from cdm_planner.jumps import JumpSpec
+from cdm_planner.kinodynamic import KinodynamicPlanner, Trajectory
+from cdm_planner.library import TrajectoryLibrary
+
+MAX_FORWARD_VELOCITY = 2.0  # [m/s] fastest library entry (Case 2)
+
+
+class CommandRejected(ValueError):
+    """A jump command outside what the planner supports; the message says which limit."""
+
+
+def validate_command(velocity_x: float, velocity_y: float = 0.0, max_velocity: float = MAX_FORWARD_VELOCITY) -> None:
+    """Raise :class:`CommandRejected` unless 0 ≤ v_x ≤ ``max_velocity`` and v_y = 0 (finite)."""
+    if not (math.isfinite(velocity_x) and math.isfinite(velocity_y)):
+        raise CommandRejected(f"non-finite jump velocity ({velocity_x}, {velocity_y}) m/s")
+    if velocity_y != 0.0:
+        raise CommandRejected(f"sideways jumps are not supported: linear.y = {velocity_y} m/s must be 0")
+    if not 0.0 <= velocity_x <= max_velocity:
+        raise CommandRejected(
+            f"jump velocity {velocity_x} m/s outside the supported range [0, {max_velocity}] m/s "
+            "(0: in place, > 0: forward)"
+        )
+
+
+def _yaw_rotation(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _quat_mul_xyzw(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    av, aw, bv, bw = a[..., :3], a[..., 3:], b[..., :3], b[..., 3:]
+    return np.concatenate([aw * bv + bw * av + np.cross(av, bv), aw * bw - np.sum(av * bv, -1, keepdims=True)], -1)
+
+
+def place_in_world(trajectory: Trajectory, p_W_start: np.ndarray, yaw: float) -> Trajectory:
+    """The jump started at ground point ``p_W_start`` (x, y) facing ``yaw``: a rotation about z and a shift.
+
+    Positions (r, ρ, base position in q) are rotated and shifted; vectors (ṙ, r̈, h, ḣ, f)
+    rotated; the base orientation pre-multiplied by the yaw; q̇ (base frame, joint
+    rates) is unchanged. β stays in the jump frame, where f = Σ β v holds.
+    """
+    R = _yaw_rotation(yaw)
+    shift = np.array([p_W_start[0], p_W_start[1], 0.0])
+    q = trajectory.q.copy()
+    q[:, 0:3] = q[:, 0:3] @ R.T + shift
+    q_yaw = np.array([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
+    q[:, 3:7] = _quat_mul_xyzw(np.broadcast_to(q_yaw, q[:, 3:7].shape), q[:, 3:7])
+    return dataclasses.replace(
+        trajectory,
+        q=q,
+        r=trajectory.r @ R.T + shift,
+        rd=trajectory.rd @ R.T,
+        rdd=trajectory.rdd @ R.T,
+        h=trajectory.h @ R.T,
+        hd=trajectory.hd @ R.T,
+        rho=trajectory.rho @ R.T + shift,
+        f=trajectory.f @ R.T,
+        stats=dict(trajectory.stats),
+    )
+
+
+class OnlinePlanner:
+    """Library lookup + warm-started re-solve, the planner node's core.
+
+    Args:
+        library: the stored trajectory library.
+        planner: the Eq. (7) planner (default: one with the library's configuration).
+        max_velocity: largest forward command accepted [m/s].
+    """
+
+    def __init__(
+        self,
+        library: TrajectoryLibrary,
+        planner: KinodynamicPlanner | None = None,
+        max_velocity: float = MAX_FORWARD_VELOCITY,
+    ) -> None:
+        self.library = library
+        self.planner = planner or KinodynamicPlanner()
+        self.max_velocity = max_velocity
+        forward = [e for e in library.entries if e.spec.apex_rise is None]
+        in_place = [e for e in library.entries if e.spec.apex_rise is not None]
+        if not forward or not in_place:
+            raise ValueError(f"the library needs an in-place and a forward entry; it has {library.names}")
+        self._in_place = in_place[0].spec
+
+    def spec_for(self, velocity_x: float, velocity_y: float = 0.0) -> JumpSpec:
+        """The jump to solve for a command (raises :class:`CommandRejected`)."""
+        validate_command(velocity_x, velocity_y, self.max_velocity)
+        if velocity_x == 0.0:
+            return self._in_place
+        template = self.library.nearest(JumpSpec("command", takeoff_velocity_x=velocity_x)).spec
+        return dataclasses.replace(template, name=f"forward_{velocity_x:.3f}", takeoff_velocity_x=velocity_x)
+
+    def plan(self, velocity_x: float, velocity_y: float = 0.0) -> Trajectory:
+        """Solve the commanded jump from the nearest library entry.
+
+        Raises:
+            CommandRejected: the command is outside the supported range.
+            cdm_planner.kinodynamic.PlanningFailed: IPOPT did not converge.
+        """
+        spec = self.spec_for(velocity_x, velocity_y)
+        entry = self.library.nearest(spec)
+        trajectory = self.planner.solve(spec, initial_guess=self.library.trajectory(entry.spec.name))
+        trajectory.stats["library_entry"] = entry.spec.name
+        return trajectory
+
+    def warm_up(self) -> None:
+        """Create the IPOPT solvers of both schedules (CasADi's expansion, ~10 s each) before commands arrive."""
+        for spec in (self._in_place, self.library.nearest(JumpSpec("command", takeoff_velocity_x=1.0)).spec):
+            self.planner.solve(spec, initial_guess=self.library.trajectory(spec.name))

@@ -1,0 +1,223 @@
+"""``planner_node``: /cmd_jump → a re-solved jump on /planner/reference (+ /planner/path for viewing).
+
+Inputs: ``/cmd_jump`` geometry_msgs/Twist (linear.x: forward takeoff velocity [m/s],
+0 = in place; linear.y must be 0; other fields ignored) and ``/odom``
+nav_msgs/Odometry (where the robot stands, and the sim time).
+
+Each valid command is solved in a worker thread (:class:`cdm_planner.online.OnlinePlanner`:
+nearest library entry → warm-started IPOPT), so diagnostics keep flowing during a
+solve. A converged plan is placed at the robot's pose and published once through
+:mod:`cdm_planner.reference_codec` with ``t_start`` = sim time of the latest /odom +
+``start_delay``. A failed or non-converged solve publishes nothing and says why
+(log + /diagnostics).
+
+Commands while busy (documented policy):
+
+* while solving or warming up, the newest command waits and replaces an older waiting one;
+* while a jump executes (sim time < t_start + horizon of the last plan), one command is
+  queued: it is solved at once and published with ``t_start`` = the end of the current
+  jump, starting from that plan's final pose; further commands are refused until the
+  queued jump has started.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from cdm_planner import reference_codec
+from cdm_planner.joint_torques import inverse_dynamics_torques
+from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed
+from cdm_planner.library import LibraryError, TrajectoryLibrary
+from cdm_planner.online import CommandRejected, OnlinePlanner, place_in_world
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
+
+
+def _yaw(x: float, y: float, z: float, w: float) -> float:
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+class PlannerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("planner_node")
+        ro = ParameterDescriptor(read_only=True)
+        self.start_delay = float(self.declare_parameter("start_delay", 0.2, ro).value)
+        max_velocity = float(self.declare_parameter("max_velocity", 2.0, ro).value)
+        library_dir = str(self.declare_parameter("library_dir", "", ro).value)
+        warm_up = bool(self.declare_parameter("warm_up", True, ro).value)
+        period = 1.0 / float(self.declare_parameter("diagnostics_rate_hz", 10.0, ro).value)
+        if not 0.0 <= self.start_delay <= 5.0:
+            raise ValueError(f"start_delay must be in [0, 5] s, got {self.start_delay}")
+
+        library = TrajectoryLibrary.load(Path(library_dir) if library_dir else None)
+        self.online = OnlinePlanner(library, KinodynamicPlanner(), max_velocity=max_velocity)
+        self.reasons = ReasonLog(self)
+        self.lock = threading.Lock()
+        self.wake = threading.Condition(self.lock)
+        self.pending: tuple[float, float] | None = None  # (v_x, v_y) waiting for the worker
+        self.odom: tuple[float, np.ndarray, float] | None = None  # (stamp [s], p_W_base, yaw)
+        self.state = "warming up" if warm_up else "idle"
+        self.current: tuple[int, float, float, np.ndarray, float] | None = None  # id, start, end, p_W end, yaw end
+        self.queued_start: float | None = None
+        self.jump_id = 0
+        self.counts = {"commands": 0, "rejected": 0, "superseded": 0, "failed": 0, "published": 0}
+        self.last: dict[str, object] = {}
+        self.stopping = False
+
+        self.reference_pub = self.create_publisher(Float64MultiArray, "/planner/reference", LATCHED_QOS)
+        self.path_pub = self.create_publisher(PathMsg, "/planner/path", LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(Twist, "/cmd_jump", self._on_command, 10)
+        self.create_subscription(Odometry, "/odom", self._on_odom, STREAM_QOS)
+        self.create_timer(period, self._publish_diagnostics)
+        self.worker = threading.Thread(target=self._work, args=(warm_up,), name="planner", daemon=True)
+        self.worker.start()
+        self.get_logger().info(f"library {library.directory}: {', '.join(library.names)}")
+
+    # -- inputs ------------------------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        values = [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
+        if not all(math.isfinite(v) for v in values):
+            self.reasons.warn("/odom", "non-finite pose")
+            return
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        with self.lock:
+            self.odom = (stamp, np.array([p.x, p.y, p.z]), _yaw(o.x, o.y, o.z, o.w))
+
+    def _on_command(self, msg: Twist) -> None:
+        vx, vy = msg.linear.x, msg.linear.y
+        with self.lock:
+            self.counts["commands"] += 1
+            try:
+                self.online.spec_for(vx, vy)  # validation only
+                if self.odom is None:
+                    raise CommandRejected("no /odom received yet: the planner does not know where the robot is")
+                now = self.odom[0]
+                if self.queued_start is not None and now < self.queued_start:
+                    raise CommandRejected(
+                        f"a jump is already queued to start at t={self.queued_start:.2f} s; "
+                        "command again after it starts"
+                    )
+            except CommandRejected as exc:
+                self.counts["rejected"] += 1
+                self.last["rejection"] = str(exc)
+                self.reasons.warn("/cmd_jump", str(exc))
+                return
+            if self.pending is not None:
+                self.counts["superseded"] += 1
+            self.pending = (vx, vy)
+            self.wake.notify()
+        self.get_logger().info(f"jump command v_x={vx} m/s accepted")
+
+    # -- the worker --------------------------------------------------------------------
+    def _work(self, warm_up: bool) -> None:
+        if warm_up:
+            started = time.perf_counter()
+            try:
+                self.online.warm_up()
+            except PlanningFailed as exc:  # the library itself does not re-solve: say so, keep serving
+                self.get_logger().error(f"warm-up failed: {exc}")
+            with self.lock:
+                self.state = "idle"
+                self.last["warm_up_s"] = time.perf_counter() - started
+            self.get_logger().info(f"solvers ready after {time.perf_counter() - started:.1f} s")
+        while True:
+            with self.lock:
+                while self.pending is None and not self.stopping:
+                    self.wake.wait(timeout=0.5)
+                if self.stopping:
+                    return
+                command, self.pending = self.pending, None
+                self.state = "solving"
+            self._solve_and_publish(*command)
+
+    def _solve_and_publish(self, vx: float, vy: float) -> None:
+        started = time.perf_counter()
+        try:
+            trajectory = self.online.plan(vx, vy)
+        except (PlanningFailed, CommandRejected) as exc:
+            with self.lock:
+                self.counts["failed"] += 1
+                self.last["failure"] = str(exc)
+                self.state = "idle"
+            self.get_logger().error(f"no plan for v_x={vx} m/s, nothing published: {exc}")
+            return
+        wall = time.perf_counter() - started
+        torques = inverse_dynamics_torques(
+            self.online.planner.kuavo, trajectory.q, trajectory.v, trajectory.f, trajectory.spec.dt
+        )
+        with self.lock:
+            now, p_W_base, yaw = self.odom
+            t_start = now + self.start_delay
+            if self.current is not None and now < self.current[2]:  # queue behind the executing jump
+                _, _, end, p_W_end, yaw_end = self.current
+                t_start, p_W_base, yaw = end, p_W_end, yaw_end
+                self.queued_start = end
+            placed = place_in_world(trajectory, p_W_base, yaw)
+            self.jump_id += 1
+            msg = reference_codec.trajectory_to_msg(placed, t_start, self.jump_id)
+            path = reference_codec.trajectory_to_path(placed, t_start)
+            end_pose = placed.q[-1, 0:3]
+            qx, qy, qz, qw = placed.q[-1, 3:7]
+            self.current = (self.jump_id, t_start, t_start + placed.t[-1], end_pose, _yaw(qx, qy, qz, qw))
+            self.counts["published"] += 1
+            self.last.pop("failure", None)
+            self.last.update(
+                solve_wall_s=wall,
+                iterations=trajectory.stats["iterations"],
+                library_entry=trajectory.stats.get("library_entry", ""),
+                peak_torque_ratio=float(torques.peak_ratio.max()),
+                jump=placed.spec.name,
+            )
+            self.state = "idle"
+        self.reference_pub.publish(msg)
+        self.path_pub.publish(path)
+        self.get_logger().info(
+            f"jump {self.jump_id} ({placed.spec.name}) from {trajectory.stats.get('library_entry')}: "
+            f"{trajectory.stats['iterations']} iterations, {wall:.2f} s; starts at t={t_start:.2f} s"
+        )
+
+    # -- diagnostics -------------------------------------------------------------------
+    def _publish_diagnostics(self) -> None:
+        with self.lock:
+            state = self.state
+            if state == "idle" and self.current is not None and self.odom is not None:
+                now = self.odom[0]
+                if self.current[1] <= now < self.current[2]:
+                    state = f"executing jump {self.current[0]}"
+                elif now < self.current[1]:
+                    state = f"jump {self.current[0]} starts at t={self.current[1]:.2f} s"
+                if self.queued_start is not None and now >= self.queued_start:
+                    self.queued_start = None
+            values = {"state": state, **self.counts, **self.last}
+        level = DiagnosticStatus.WARN if "failure" in self.last and state == "idle" else DiagnosticStatus.OK
+        self.diag_pub.publish(diagnostic(self, level, state, values))
+
+    def destroy_node(self) -> None:
+        with self.lock:
+            self.stopping = True
+            self.wake.notify()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    try:
+        run_node(PlannerNode, args)
+    except LibraryError as exc:
+        raise SystemExit(f"planner_node: {exc}") from exc
+
+
+if __name__ == "__main__":
+    main()

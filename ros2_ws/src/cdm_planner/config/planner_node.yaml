@@ -1,0 +1,8 @@
+# planner_node parameters (cdm_planner/planner_node.py).
+planner_node:
+  ros__parameters:
+    start_delay: 0.2          # [s] t_start of a plan = sim time of the latest /odom + this
+    max_velocity: 2.0         # [m/s] largest forward takeoff velocity accepted on /cmd_jump
+    library_dir: ""           # "" = the installed share/cdm_planner/library
+    warm_up: true             # create both IPOPT solvers at start-up (about 20-30 s)
+    diagnostics_rate_hz: 10.0 # [Hz]

@@ -1,0 +1,103 @@
+"""Every stored library trajectory satisfies Eq. (5)-(6), the limits and its targets; a stale library is refused."""
+
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from cdm_planner.jumps import LIBRARY
+from cdm_planner.kinodynamic import PlannerConfig
+from cdm_planner.library import INDEX_FILE, LibraryError, TrajectoryLibrary, source_library_dir
+from cdm_planner.verification import verify
+from kuavo_description.model import load_kuavo
+
+CONFIG = PlannerConfig()
+RESIDUAL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def library():
+    return TrajectoryLibrary.load(source_library_dir())
+
+
+@pytest.fixture(scope="module")
+def kuavo():
+    return load_kuavo()
+
+
+def test_library_holds_every_jump_of_the_config(library):
+    assert library.names == tuple(s.name for s in LIBRARY)
+    for entry, spec in zip(library.entries, LIBRARY, strict=True):
+        assert entry.spec == spec
+        assert entry.solver["status"] == "Solve_Succeeded"
+
+
+@pytest.mark.parametrize("name", [s.name for s in LIBRARY])
+def test_entry_satisfies_the_constraints_and_meets_its_target(library, kuavo, name):
+    tr = library.trajectory(name)
+    v = verify(tr, kuavo, CONFIG)
+    print(f"\n{name}: {v.as_dict()}")
+    for residual in ("linear_dynamics", "angular_dynamics", "integration", "momentum", "com", "contact_points"):
+        assert getattr(v, residual) <= RESIDUAL, residual
+    assert v.stance_slip <= RESIDUAL  # (5d): stance points neither slide nor leave the ground
+    assert v.flight_force <= RESIDUAL and v.pyramid <= 1e-9
+    # Bounds hold to IPOPT's bound relaxation (1e-8 relative, β is scaled by the weight m g ≈ 338 N).
+    assert v.friction <= 1e-5 and v.beta_negative <= 1e-5 and v.force_limit <= 1e-5
+    assert v.xi_margin <= 1e-6 and v.joint_limit <= 1e-6 and v.quaternion_norm <= 1e-9
+    assert v.torque_ratio <= CONFIG.torque_fraction + 1e-6  # Pinocchio RNEA, not the NLP's own model
+    spec = tr.spec
+    assert v.takeoff_velocity_error <= 0.02 * max(spec.takeoff_velocity_x, 0.1)
+    if spec.apex_rise is not None:
+        assert v.apex_rise_error <= 0.02 * spec.apex_rise
+
+
+def test_index_records_what_the_arrays_show(library, kuavo):
+    for entry in library.entries:
+        stored = entry.torque_peak_ratio
+        recomputed = verify(library.trajectory(entry.spec.name), kuavo, CONFIG).torque_ratio
+        assert max(stored.values()) == pytest.approx(recomputed, abs=1e-4)
+
+
+def copy_library(tmp_path):
+    target = tmp_path / "library"
+    shutil.copytree(source_library_dir(), target)
+    return target
+
+
+def test_a_changed_data_file_is_refused(tmp_path):
+    lib = copy_library(tmp_path)
+    path = lib / f"{LIBRARY[0].name}.npz"
+    data = dict(np.load(path))
+    data["r"] = data["r"] + 1e-3
+    np.savez(path, **data)
+    with pytest.raises(LibraryError, match="SHA-256"):
+        TrajectoryLibrary.load(lib)
+
+
+def test_another_planner_configuration_is_refused(tmp_path):
+    with pytest.raises(LibraryError, match="another model or planner configuration"):
+        TrajectoryLibrary.load(source_library_dir(), PlannerConfig(f_max=1500.0))
+
+
+def test_another_format_version_is_refused(tmp_path):
+    lib = copy_library(tmp_path)
+    index = yaml.safe_load((lib / INDEX_FILE).read_text())
+    index["format_version"] = 99
+    (lib / INDEX_FILE).write_text(yaml.safe_dump(index))
+    with pytest.raises(LibraryError, match="format version 99"):
+        TrajectoryLibrary.load(lib)
+
+
+def test_a_missing_library_says_how_to_make_one(tmp_path):
+    with pytest.raises(LibraryError, match="plan-library"):
+        TrajectoryLibrary.load(tmp_path)
+
+
+def test_nearest_entry_is_of_the_same_kind(library):
+    import dataclasses
+
+    forward = LIBRARY[1]
+    assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=1.3)).spec.name == "forward_1.5"
+    assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=0.1)).spec.name == "forward_0.5"
+    assert library.nearest(LIBRARY[0]).spec.name == LIBRARY[0].name

@@ -1,0 +1,69 @@
+"""Typed configuration: frozen dataclasses built from YAML/ROS-parameter dicts; unknown keys are errors.
+
+ROS-free. Shared by every package (STYLE.md 4: a typo is an error, not a silent default).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration value is unknown, missing or out of range."""
+
+
+def from_dict(cls: type[T], raw: dict[str, Any] | None, where: str = "") -> T:
+    """Build a (nested) config dataclass from a dict, rejecting unknown keys and wrong types."""
+    raw = dict(raw or {})
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise ConfigError(f"unknown key(s) {unknown} in {where or cls.__name__}; known: {sorted(fields)}")
+    kwargs = {}
+    for name, value in raw.items():
+        f = fields[name]
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if dataclasses.is_dataclass(default):
+            kwargs[name] = from_dict(type(default), value, f"{where}{name}.")
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where}{name} must be true/false, got {value!r}")
+            kwargs[name] = value
+        elif isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ConfigError(f"{where}{name} must be a number, got {value!r}")
+            kwargs[name] = float(value)
+        elif isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{where}{name} must be an integer, got {value!r}")
+            kwargs[name] = value
+        else:
+            kwargs[name] = type(default)(value)
+    return cls(**kwargs)
+
+
+def flatten(config: Any, prefix: str = "") -> dict[str, Any]:
+    """Dataclass -> flat ``{"noise.gyro": 0.005, ...}`` (ROS parameter names)."""
+    out = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(flatten(value, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = value
+    return out
+
+
+def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
+    """Inverse of :func:`flatten` for plain dicts."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        node = out
+        *parents, leaf = key.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return out
