@@ -98,13 +98,17 @@ def load_trajectory(path: Path, spec: JumpSpec, stats: dict | None = None) -> Tr
 
 
 def jump_targets(trajectory: Trajectory) -> dict[str, float]:
-    """What the jump achieves at takeoff: forward velocity and ballistic apex rise of the CoM."""
+    """What the jump achieves: takeoff velocity, ballistic CoM apex rise, foot clearance, distances [m, m/s]."""
     k = trajectory.spec.takeoff_knot
     r, rd = trajectory.r, trajectory.rd
+    flight = ~trajectory.stance
+    clearance = trajectory.rho[flight][..., 2].min(axis=1).max() if flight.any() else 0.0
     return {
         "takeoff_velocity_x": float(rd[k, 0]),
         "takeoff_velocity_z": float(rd[k, 2]),
         "apex_rise": float(r[k, 2] - r[0, 2] + max(rd[k, 2], 0.0) ** 2 / (2 * GRAVITY)),
+        "peak_com_rise": float(r[:, 2].max() - r[0, 2]),
+        "foot_clearance": float(clearance),  # highest knot at which all four contact points are above ground
         "flight_distance": float(r[trajectory.spec.touchdown_knot, 0] - r[k, 0]),
         "final_x": float(r[-1, 0] - r[0, 0]),
     }

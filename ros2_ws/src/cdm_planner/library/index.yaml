@@ -28,7 +28,7 @@ entries:
   solver:
     status: Solve_Succeeded
     iterations: 72
-    wall_time_s: 21.501
+    wall_time_s: 22.204
     cost: 379.02784319398495
   torque_peak_ratio:
     l_hip_yaw: 0.0
@@ -71,6 +71,8 @@ entries:
     takeoff_velocity_x: -0.0
     takeoff_velocity_z: 1.207662
     apex_rise: 0.1
+    peak_com_rise: 0.133307
+    foot_clearance: 0.110281
     flight_distance: -9.0e-06
     final_x: 0.001211
 - spec:
@@ -86,7 +88,7 @@ entries:
   solver:
     status: Solve_Succeeded
     iterations: 10
-    wall_time_s: 18.491
+    wall_time_s: 15.828
     cost: 261.229729213133
   torque_peak_ratio:
     l_hip_yaw: 0.0
@@ -129,6 +131,8 @@ entries:
     takeoff_velocity_x: 0.5
     takeoff_velocity_z: 0.350099
     apex_rise: -0.061709
+    peak_com_rise: 0.031951
+    foot_clearance: 0.068257
     flight_distance: 0.189891
     final_x: 0.345993
 - spec:
@@ -144,7 +148,7 @@ entries:
   solver:
     status: Solve_Succeeded
     iterations: 13
-    wall_time_s: 1.451
+    wall_time_s: 1.149
     cost: 334.83861149573096
   torque_peak_ratio:
     l_hip_yaw: 0.0
@@ -187,6 +191,8 @@ entries:
     takeoff_velocity_x: 1.0
     takeoff_velocity_z: 0.895189
     apex_rise: -0.059897
+    peak_com_rise: 0.029442
+    foot_clearance: 0.0709
     flight_distance: 0.318714
     final_x: 0.575341
 - spec:
@@ -202,7 +208,7 @@ entries:
   solver:
     status: Solve_Succeeded
     iterations: 14
-    wall_time_s: 1.517
+    wall_time_s: 1.129
     cost: 467.07506626043505
   torque_peak_ratio:
     l_hip_yaw: 0.0
@@ -245,6 +251,8 @@ entries:
     takeoff_velocity_x: 1.5
     takeoff_velocity_z: 1.194277
     apex_rise: -0.024174
+    peak_com_rise: 0.033774
+    foot_clearance: 0.071498
     flight_distance: 0.462249
     final_x: 0.825245
 - spec:
@@ -260,7 +268,7 @@ entries:
   solver:
     status: Solve_Succeeded
     iterations: 138
-    wall_time_s: 12.772
+    wall_time_s: 12.274
     cost: 748.8698657929608
   torque_peak_ratio:
     l_hip_yaw: 0.0055
@@ -303,5 +311,7 @@ entries:
     takeoff_velocity_x: 2.0
     takeoff_velocity_z: 1.37352
     apex_rise: -0.114695
+    peak_com_rise: 0.0
+    foot_clearance: 0.036488
     flight_distance: 0.564516
     final_x: 0.895155

@@ -109,7 +109,70 @@ def bench_sim(quick: bool) -> list[BenchResult]:
     return results
 
 
+def bench_planner(quick: bool) -> list[BenchResult]:
+    """Eq. (7) with IPOPT: cold solves per library entry, warm starts from the nearest entry.
+
+    The one-off CasADi expansion of each NLP (per schedule and start mode) is excluded
+    from the solve times and reported as its own row. A warm row's reference is the
+    cold solve of the same target from IPOPT's default initial guess.
+    """
+    import dataclasses
+
+    from cdm_planner.library import TrajectoryLibrary
+    from cdm_planner.online import OnlinePlanner
+
+    online = OnlinePlanner(TrajectoryLibrary.load())
+    planner, library = online.planner, online.library
+    repeats = 1 if quick else 3
+    results: list[BenchResult] = []
+    setups: list[float] = []
+
+    def solve(spec, guess=None) -> tuple[float, int]:
+        trajectory = planner.solve(spec, initial_guess=guess)
+        if trajectory.stats["solver_setup"]:  # the first solve of an NLP also expands it: time that apart
+            first = trajectory.stats["wall_time_s"]
+            trajectory = planner.solve(spec, initial_guess=guess)
+            setups.append(first - trajectory.stats["wall_time_s"])
+        return trajectory.stats["wall_time_s"], trajectory.stats["iterations"]
+
+    cold_names = ["forward_1.0"] if quick else list(library.names)
+    for name in cold_names:
+        spec = library.entry(name).spec
+        runs = [solve(spec) for _ in range(repeats)]
+        times = np.array([t for t, _ in runs])
+        results.append(
+            summarise(
+                f"planner cold {name}", times, "s", paper=10.0, notes=f"{runs[0][1]} it; paper 1-10 s; goal <= 5 s"
+            )
+        )
+    velocities = [0.75] if quick else [0.25, 0.75, 1.25, 1.75]
+    for velocity in velocities:
+        spec = online.spec_for(velocity)
+        entry = library.nearest(spec).spec.name
+        guess = library.trajectory(entry)
+        runs = [solve(spec, guess) for _ in range(repeats)]
+        cold_time, cold_iterations = solve(dataclasses.replace(spec))
+        times = np.array([t for t, _ in runs])
+        results.append(
+            summarise(
+                f"planner warm {velocity} m/s",
+                times,
+                "s",
+                paper=10.0,
+                reference_median=cold_time,
+                notes=f"from {entry}: {runs[0][1]} it (cold {cold_iterations} it); goal <= 0.5 s",
+            )
+        )
+    results.append(
+        summarise(
+            "planner NLP expansion (one-off)", np.array(setups), "s", notes="per schedule and start mode, at start-up"
+        )
+    )
+    return results
+
+
 BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "model": bench_model,
     "sim": bench_sim,
+    "planner": bench_planner,
 }
