@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from cdm_planner.jumps import JumpSpec
-from cdm_planner.kinodynamic import KinodynamicPlanner, Trajectory
+from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajectory
 from cdm_planner.library import TrajectoryLibrary
 
 MAX_FORWARD_VELOCITY = 2.0  # [m/s] fastest library entry (Case 2)
@@ -116,11 +116,20 @@ class OnlinePlanner:
 
         Raises:
             CommandRejected: the command is outside the supported range.
-            cdm_planner.kinodynamic.PlanningFailed: IPOPT did not converge.
+            cdm_planner.kinodynamic.PlanningFailed: IPOPT converged neither from the library entry
+                nor from its own initialisation (standing still at q*).
         """
         spec = self.spec_for(velocity_x, velocity_y)
         entry = self.library.nearest(spec)
-        trajectory = self.planner.solve(spec, initial_guess=self.library.trajectory(entry.spec.name))
+        try:
+            trajectory = self.planner.solve(spec, initial_guess=self.library.trajectory(entry.spec.name))
+        except PlanningFailed as warm_failure:
+            # A warm start can fail where IPOPT's own initialisation does not: try that before giving up.
+            try:
+                trajectory = self.planner.solve(spec)
+            except PlanningFailed as cold_failure:
+                raise PlanningFailed(f"warm start: {warm_failure}; cold start: {cold_failure}") from cold_failure
+            trajectory.stats["fallback"] = f"cold start after: {warm_failure}"
         trajectory.stats["library_entry"] = entry.spec.name
         return trajectory
 

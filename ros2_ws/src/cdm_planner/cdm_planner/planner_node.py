@@ -178,6 +178,7 @@ class PlannerNode(Node):
                 solve_wall_s=wall,
                 iterations=trajectory.stats["iterations"],
                 library_entry=trajectory.stats.get("library_entry", ""),
+                fallback=trajectory.stats.get("fallback", "none"),
                 peak_torque_ratio=float(torques.peak_ratio.max()),
                 jump=placed.spec.name,
             )

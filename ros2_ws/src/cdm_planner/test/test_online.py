@@ -1,12 +1,13 @@
 """Run-time planning: command validation, warm starts from the library, placement in the world."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from cdm_planner.kinodynamic import PlannerConfig
+from cdm_planner.kinodynamic import PlannerConfig, PlanningFailed
 from cdm_planner.library import TrajectoryLibrary, source_library_dir
 from cdm_planner.online import CommandRejected, OnlinePlanner, place_in_world, validate_command
 from cdm_planner.verification import verify
@@ -50,6 +51,32 @@ def test_warm_start_from_the_nearest_entry_converges(online, velocity):
     assert v.takeoff_velocity_error <= 0.02 * velocity
     assert max(v.linear_dynamics, v.angular_dynamics, v.momentum, v.com, v.contact_points) <= 1e-6
     assert v.torque_ratio <= PlannerConfig().torque_fraction + 1e-6
+
+
+class WarmFails:
+    """A planner stand-in whose warm starts fail and whose cold starts return the given trajectory."""
+
+    def __init__(self, trajectory, cold_fails=False):
+        self.trajectory, self.cold_fails, self.calls = trajectory, cold_fails, []
+
+    def solve(self, spec, initial_guess=None):
+        self.calls.append("warm" if initial_guess is not None else "cold")
+        if initial_guess is not None or self.cold_fails:
+            raise PlanningFailed(f"{spec.name}: IPOPT Infeasible_Problem_Detected after 3 iterations")
+        return dataclasses.replace(self.trajectory, stats={"status": "Solve_Succeeded"})
+
+
+def test_a_failed_warm_start_falls_back_to_a_cold_start(online):
+    stand_in = WarmFails(online.library.trajectory("forward_1.0"))
+    tr = OnlinePlanner(online.library, stand_in).plan(1.1)
+    assert stand_in.calls == ["warm", "cold"]
+    assert "Infeasible_Problem_Detected" in tr.stats["fallback"] and tr.stats["library_entry"] == "forward_1.0"
+
+
+def test_when_both_starts_fail_the_error_says_so(online):
+    stand_in = WarmFails(online.library.trajectory("forward_1.0"), cold_fails=True)
+    with pytest.raises(PlanningFailed, match=r"warm start: .*; cold start: "):
+        OnlinePlanner(online.library, stand_in).plan(1.1)
 
 
 def test_place_in_world_is_a_rigid_motion(online, kuavo=None):
