@@ -93,6 +93,9 @@ def hold_graph_nodes(s: HoldScenario, out: Path) -> list[NodeSpec]:
     return nodes
 
 
+MATCH_SETTLE = 0.5  # [s] between "graph up" and unpausing the sim
+
+
 def expectations(s: HoldScenario) -> list[TopicExpectation]:
     rec = 1 if s.record else 0
     est = 1 if s.estimator else 0
@@ -125,6 +128,10 @@ def run_hold_scenario(
     graph.start()
     try:
         graph.wait_until_up(expectations(s), timeout=60.0)
+        # The observer sees a subscription in the graph before every publisher has matched it;
+        # a reliable writer drops what it sends before the match (seen once: 2 of 5000 /clock
+        # messages missing from the bag). Give DDS matching time before the clock starts.
+        graph.spin(MATCH_SETTLE)
         if s.disturbance is not None:
             _send_disturbance(graph, s.disturbance)
         if inject is not None:

@@ -30,6 +30,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -243,7 +244,22 @@ class SimNode(Node):
                 self.fall_reason = fall.reason
                 self.get_logger().error(f"robot fell at t={self.sim.time:.3f} s: {fall.reason}")
             if self.duration > 0 and self.sim.time >= self.duration - 1e-9:
+                self._flush_publishers()
                 break
+
+    def _flush_publishers(self, timeout: float = 2.0) -> None:
+        """Before exiting, wait (bounded) until every reliable subscriber acknowledged what was published."""
+        publishers = [
+            self.pub_clock,
+            self.pub_joints,
+            self.pub_imu,
+            self.pub_gt,
+            self.pub_diag,
+            *self.pub_feet.values(),
+        ]
+        for pub in publishers:
+            if not pub.wait_for_all_acked(Duration(seconds=timeout)):
+                self.get_logger().warning(f"{pub.topic_name}: not every subscriber acknowledged within {timeout} s")
 
     def summary(self) -> dict:
         return {
