@@ -137,6 +137,7 @@ class MpcReference:
         rho: contact points (N+1, 4, 3).
         contact: contact schedule (N+1, 4) bool.
         L_final: L*_N [rad].
+        L: the orientation along the horizon implied by the plan (N+1, 3), for review only.
     """
 
     r: np.ndarray
@@ -145,6 +146,7 @@ class MpcReference:
     rho: np.ndarray
     contact: np.ndarray
     L_final: np.ndarray
+    L: np.ndarray | None = None
 
     def validate(self, knots: int) -> None:
         shapes = {

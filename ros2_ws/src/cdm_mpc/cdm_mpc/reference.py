@@ -1,10 +1,15 @@
 """The MPC's reference over its horizon, sampled from the planner's jump.
 
-ROS-free. The planner's knots are 50 ms apart, the MPC's 10 ms: r, ṙ, h and ρ are
-interpolated linearly; the contact state of an MPC knot is the planner's state of
-the interval it falls in (the planner's force at knot k acts over [t_k, t_{k+1})).
-Before the plan starts and after it ends the reference holds its first / last knot
-(standing). L*_N is upright with the plan's final heading.
+ROS-free. :class:`PlanReference` resamples a plan once at the MPC's Δt = 10 ms (the
+planner's knots are 50 ms apart): r, ṙ, h and ρ linearly; the contact state of a
+sample is the planner's state of the interval it falls in (the planner's force at knot
+k acts over [t_k, t_{k+1})). Before the plan starts and after it ends the reference
+holds its first / last knot (standing).
+
+The plan has no L, so the reference integrates it with the MPC's own inertia model
+along the plan, L_ref(t) = ∫ ^ω̄I_h(ξ_plan)⁻¹ h_plan dt from L = 0 at the plan's start
+(Eq. 14-15); L*_N is L_ref at the horizon's end. This keeps the terminal orientation
+consistent with the momentum the MPC is asked to track.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import math
 
 import numpy as np
 
+from cdm_mpc.inertia_model import CentroidalInertiaModel
 from cdm_mpc.problem import MpcConfig, MpcInputError, MpcReference
 from cdm_planner.kinodynamic import Trajectory
 
@@ -23,23 +29,48 @@ def _interpolate(t: np.ndarray, knots_t: np.ndarray, values: np.ndarray) -> np.n
     return out.reshape((len(t), *values.shape[1:]))
 
 
-def reference_from_plan(plan: Trajectory, t_start: float, t_now: float, config: MpcConfig) -> MpcReference:
-    """The horizon t_now … t_now + N Δt of ``plan`` (which starts at sim time ``t_start``)."""
-    if plan.t.size < 2:
-        raise MpcInputError("empty plan: at least two knots are needed")
-    if not (math.isfinite(t_start) and math.isfinite(t_now)):
-        raise MpcInputError("non-finite times")
-    t = t_now - t_start + np.arange(config.knots + 1) * config.dt
-    tc = np.clip(t, plan.t[0], plan.t[-1])
-    interval = np.clip(np.floor((tc - plan.t[0]) / plan.spec.dt + 1e-9).astype(int), 0, len(plan.t) - 1)
-    contact = np.repeat(plan.stance[interval][:, None], 4, axis=1)
-    qx, qy, qz, qw = plan.q[-1, 3:7]
-    yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-    return MpcReference(
-        r=_interpolate(tc, plan.t, plan.r),
-        rd=_interpolate(tc, plan.t, plan.rd),
-        h=_interpolate(tc, plan.t, plan.h),
-        rho=_interpolate(tc, plan.t, plan.rho),
-        contact=contact,
-        L_final=np.array([0.0, 0.0, yaw]),
-    )
+class PlanReference:
+    """A plan resampled at the MPC's Δt, with its L; :meth:`window` cuts the horizon from ``t_now``.
+
+    Args:
+        plan: the planner's trajectory (world frame, as published).
+        t_start: sim time of the plan's first knot [s].
+        config: the MPC configuration (Δt, N).
+        inertia: the MPC's inertia model (CDM or SRBM) that integrates L.
+    """
+
+    def __init__(self, plan: Trajectory, t_start: float, config: MpcConfig, inertia: CentroidalInertiaModel) -> None:
+        if plan.t.size < 2:
+            raise MpcInputError("empty plan: at least two knots are needed")
+        if not math.isfinite(t_start):
+            raise MpcInputError("non-finite plan start time")
+        self.t_start, self.config = float(t_start), config
+        dt = config.dt
+        t = np.arange(0.0, plan.t[-1] + 0.5 * dt, dt)
+        interval = np.clip(np.floor(t / plan.spec.dt + 1e-9).astype(int), 0, len(plan.t) - 1)
+        self.t = t
+        self.r = _interpolate(t, plan.t, plan.r)
+        self.rd = _interpolate(t, plan.t, plan.rd)
+        self.h = _interpolate(t, plan.t, plan.h)
+        self.rho = _interpolate(t, plan.t, plan.rho)
+        self.contact = np.repeat(plan.stance[interval][:, None], 4, axis=1)
+        xi = self.r - self.rho.mean(axis=1)
+        self.L = inertia.integrate_orientation(np.zeros(3), xi[:-1], self.h[:-1], dt)
+        qx, qy, qz, qw = plan.q[-1, 3:7]
+        self.L[:, 2] += math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+
+    def window(self, t_now: float) -> MpcReference:
+        """The reference of knots t_now + k Δt, k = 0 … N (held at the plan's ends)."""
+        if not math.isfinite(t_now):
+            raise MpcInputError("non-finite time")
+        k0 = round((t_now - self.t_start) / self.config.dt)
+        idx = np.clip(k0 + np.arange(self.config.knots + 1), 0, len(self.t) - 1)
+        return MpcReference(
+            r=self.r[idx],
+            rd=self.rd[idx],
+            h=self.h[idx],
+            rho=self.rho[idx],
+            contact=self.contact[idx],
+            L_final=self.L[idx[-1]].copy(),
+            L=self.L[idx],
+        )
