@@ -6,6 +6,8 @@ reference, the fast solver and the tests evaluate the very same expressions.
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 
@@ -25,9 +27,7 @@ class CentroidalDynamics:
         self.inertia = CentroidalInertiaModel(kuavo, config.inertia)
         x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
         self.step_function = ca.Function("F", [x, u], [self._step(x, u)], ["x", "u"], ["x_next"])
-        self.step_jacobian = ca.Function(
-            "dF", [x, u], [ca.jacobian(self._step(x, u), x), ca.jacobian(self._step(x, u), u)], ["x", "u"], ["A", "B"]
-        )
+        self._rollouts: dict[int, ca.Function] = {}
 
     # -- building blocks (symbolic) ----------------------------------------------------
     def forces(self, u) -> list:
@@ -65,29 +65,30 @@ class CentroidalDynamics:
         """Residual e_k with stage cost ‖e_k‖² (module :mod:`cdm_mpc.problem`); ground_mask (4,) ∈ {0, 1}."""
         c = self.config
         forces = self.forces(u)
-        parts = [np.sqrt(c.w_force) * f for f in forces]
-        parts += [np.sqrt(c.w_acc) * self.com_acceleration(u), np.sqrt(c.w_hdot) * self.momentum_rate(x, u)]
+        parts = [math.sqrt(c.w_force) * f for f in forces]
+        parts += [math.sqrt(c.w_acc) * self.com_acceleration(u), math.sqrt(c.w_hdot) * self.momentum_rate(x, u)]
+        parts += [math.sqrt(c.w_beta) * u[0:16], math.sqrt(c.w_step) * u[16:28]]
         parts += self.state_residual(x, r_ref, rd_ref, h_ref, rho_ref, ground_mask)
         return ca.vertcat(*parts)
 
     def state_residual(self, x, r_ref, rd_ref, h_ref, rho_ref, ground_mask) -> list:
         c = self.config
         parts = [
-            np.sqrt(c.w_com) * (x[0:3] - r_ref),
-            np.sqrt(c.w_com_velocity) * (x[3:6] - rd_ref),
-            np.sqrt(c.w_momentum) * (x[6:9] - h_ref),
-            np.sqrt(c.w_contact) * (x[12:24] - rho_ref),
+            math.sqrt(c.w_com) * (x[0:3] - r_ref),
+            math.sqrt(c.w_com_velocity) * (x[3:6] - rd_ref),
+            math.sqrt(c.w_momentum) * (x[6:9] - h_ref),
+            math.sqrt(c.w_contact) * (x[12:24] - rho_ref),
         ]
         for i in range(4):
             rho = x[12 + 3 * i : 15 + 3 * i]
-            parts.append(np.sqrt(c.w_ground) * ground_mask[i] * rho[2])
+            parts.append(math.sqrt(c.w_ground) * ground_mask[i] * rho[2])
             gap = c.xi_min**2 - ca.sumsqr(x[0:3] - rho)
-            parts.append(np.sqrt(c.w_xi) * ca.fmax(gap, 0.0))
+            parts.append(math.sqrt(c.w_xi) * ca.fmax(gap, 0.0))
         return parts
 
     def terminal_residual(self, x, r_ref, rd_ref, h_ref, rho_ref, ground_mask, L_final):
         parts = self.state_residual(x, r_ref, rd_ref, h_ref, rho_ref, ground_mask)
-        parts.append(np.sqrt(self.config.w_orientation) * (x[9:12] - L_final))
+        parts.append(math.sqrt(self.config.w_orientation) * (x[9:12] - L_final))
         return ca.vertcat(*parts)
 
     # -- numeric helpers ---------------------------------------------------------------
@@ -95,8 +96,9 @@ class CentroidalDynamics:
         return np.asarray(self.step_function(x, u)).ravel()
 
     def rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """States x_0 … x_N from inputs u_0 … u_{N−1}."""
-        xs = [np.asarray(x0, dtype=float)]
-        for u_k in u:
-            xs.append(self.step(xs[-1], u_k))
-        return np.array(xs)
+        """States x_0 … x_N from inputs u_0 … u_{N−1} (one CasADi call over the horizon)."""
+        n = len(u)
+        if n not in self._rollouts:
+            self._rollouts[n] = self.step_function.mapaccum(n)
+        xs = self._rollouts[n](np.asarray(x0, dtype=float), np.asarray(u, dtype=float).T).full().T
+        return np.vstack([np.asarray(x0, dtype=float)[None, :], xs])

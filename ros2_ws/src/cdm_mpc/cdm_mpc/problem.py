@@ -25,6 +25,7 @@ Constraints, as simple bounds on u where the paper's form allows it:
 Cost (17) plus the tracking terms the paper leaves implicit (see :class:`MpcConfig`):
 
     Σ_k w_f Σ_i ‖f^i‖² + w_a ‖r̈‖² + w_ḣ ‖ḣ‖²                            (Eq. 17)
+      + w_β ‖β‖² + w_Δρ ‖Δρ‖²                                          (regularisation)
       + w_r ‖r − r_ref‖² + w_ṙ ‖ṙ − ṙ_ref‖² + w_h ‖h − h_ref‖² + w_ρ ‖ρ − ρ_ref‖²
       + w_L ‖L_N − L*_N‖²                                                  (Eq. 17, terminal)
 
@@ -68,6 +69,9 @@ class MpcConfig:
         friction: μ of the pyramids.
         inertia: CDM or SRBM, and the leg-inertia fit.
         w_force, w_acc, w_hdot: Eq. (17) weights [1/N², s⁴/m², 1/(N·m)²].
+        w_beta: ‖β‖² [1/N²]: picks one β of the four-edge pyramid's one-dimensional null space per
+            point (f = Σ β v does not fix β), which makes the solution unique and the QPs well posed.
+        w_step: ‖Δρ‖² [1/m²]: smooth swing motion.
         w_com, w_com_velocity, w_momentum, w_contact: tracking weights of r, ṙ, h, ρ.
         w_orientation: terminal ‖L_N − L*_N‖² weight [1/rad²].
         w_ground: penalty of ρ_z² for points in contact [1/m²].
@@ -84,6 +88,8 @@ class MpcConfig:
     w_force: float = 1e-6
     w_acc: float = 1e-4
     w_hdot: float = 1e-4
+    w_beta: float = 1e-6
+    w_step: float = 1.0
     w_com: float = 100.0
     w_com_velocity: float = 1.0
     w_momentum: float = 1.0

@@ -1,0 +1,185 @@
+"""The fast MPC solver: Gauss-Newton SQP whose QPs are solved by a box-constrained Riccati recursion.
+
+ROS-free. Same problem as :class:`cdm_mpc.ipopt_solver.IpoptMpc` (module :mod:`cdm_mpc.problem`).
+One SQP iteration around the current guess (x̄, ū):
+
+1. linearise all knots in one vectorised CasADi call: A_k = ∂F/∂x, B_k = ∂F/∂u, the
+   defects d_k = F(x̄_k, ū_k) − x̄_{k+1}, and the cost residuals e_k with their Jacobians
+   E_x, E_u (Gauss-Newton: the cost Σ‖e‖² is approximated by Σ‖e + E_x δx + E_u δu‖²);
+2. the LQ problem in (δx, δu),
+
+       min Σ_k ½ δxᵀQδx + ½ δuᵀRδu + δxᵀNδu + qᵀδx + rᵀδu,   Q = 2E_xᵀE_x, R = 2E_uᵀE_u,
+       N = 2E_xᵀE_u, q = 2E_xᵀe, r = 2E_uᵀe,   δx_{k+1} = A δx + B δu + d_k,
+       δx_0 = x_0 − x̄_0,   lb − ū ≤ δu ≤ ub − ū,
+
+   is one crocoddyl ``ActionModelLQR`` per knot solved by ``SolverBoxFDDP`` (a Riccati
+   recursion over the horizon with a box-QP per knot);
+3. x̄ += δx, ū += δu.
+
+Real-time use (:meth:`FastMpc.solve` with ``max_iterations=1`` and the previous solution
+shifted by one knot) is the real-time iteration scheme; tests iterate to convergence and
+compare with IPOPT.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import crocoddyl
+import numpy as np
+
+from cdm_mpc.dynamics import CentroidalDynamics
+from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcState, input_bounds
+from kuavo_description.model import KuavoModel, load_kuavo
+
+LINE_SEARCH = (1.0, 0.5, 0.25, 0.125, 0.0625)
+REGULARISATION = 1e-9  # added to R: β of an unloaded edge has no cost curvature of its own
+
+
+class FastMpc:
+    """Gauss-Newton SQP + BoxFDDP (module docstring)."""
+
+    def __init__(self, config: MpcConfig | None = None, kuavo: KuavoModel | None = None) -> None:
+        self.config = config or MpcConfig()
+        self.dynamics = dyn = CentroidalDynamics(self.config, kuavo or load_kuavo())
+        N = self.config.knots
+        x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
+        r_ref, rd_ref, h_ref, mask = (ca.SX.sym(n, s) for n, s in (("r", 3), ("rd", 3), ("h", 3), ("m", 4)))
+        rho_ref, L_final = ca.SX.sym("rho", 12), ca.SX.sym("L", 3)
+        x_next = dyn.step_function(x, u)
+        e = dyn.stage_residual(x, u, r_ref, rd_ref, h_ref, rho_ref, mask)
+        Ex, Eu = ca.jacobian(e, x), ca.jacobian(e, u)
+        # The Gauss-Newton blocks are formed inside CasADi: fewer numbers cross into NumPy.
+        stage = ca.Function(
+            "stage",
+            [x, u, r_ref, rd_ref, h_ref, rho_ref, mask],
+            [
+                x_next,
+                ca.densify(ca.jacobian(x_next, x)),
+                ca.densify(ca.jacobian(x_next, u)),
+                ca.densify(2 * Ex.T @ Ex),
+                ca.densify(2 * Eu.T @ Eu),
+                ca.densify(2 * Ex.T @ Eu),
+                2 * Ex.T @ e,
+                2 * Eu.T @ e,
+            ],
+        )
+        self.stage = stage.map(N)
+        e_N = dyn.terminal_residual(x, r_ref, rd_ref, h_ref, rho_ref, mask, L_final)
+        self.terminal = ca.Function(
+            "terminal", [x, r_ref, rd_ref, h_ref, rho_ref, mask, L_final], [e_N, ca.jacobian(e_N, x)]
+        )
+        self.cost_function = ca.Function("cost", [x, u, r_ref, rd_ref, h_ref, rho_ref, mask], [ca.sumsqr(e)]).map(N)
+        self.models = [crocoddyl.ActionModelLQR(NX, NU) for _ in range(N)]
+        self.terminal_model = crocoddyl.ActionModelLQR(NX, 1)
+        self.problem = crocoddyl.ShootingProblem(np.zeros(NX), self.models, self.terminal_model)
+        self.solver = crocoddyl.SolverBoxFDDP(self.problem)
+
+    def _reference_args(self, reference: MpcReference):
+        N = self.config.knots
+        rho = reference.rho.reshape(N + 1, 12)
+        mask = reference.contact.astype(float)
+        return (reference.r.T, reference.rd.T, reference.h.T, rho.T, mask.T)
+
+    def cost(self, x: np.ndarray, u: np.ndarray, reference: MpcReference) -> float:
+        """Σ_k ‖e_k‖² + ‖e_N‖² of a trajectory (the objective both solvers minimise)."""
+        N = self.config.knots
+        args = self._reference_args(reference)
+        stage = float(self.cost_function(x[:N].T, u.T, *(a[:, :N] for a in args)).full().sum())
+        e_N, _ = self.terminal(x[N], *(a[:, N] for a in args), reference.L_final)
+        return stage + float(np.sum(e_N.full() ** 2))
+
+    def initial_guess(self, state: MpcState, reference: MpcReference) -> tuple[np.ndarray, np.ndarray]:
+        """The weight shared over the contact points of each knot, rolled out from the state."""
+        N = self.config.knots
+        x0 = state.vector()
+        u = np.zeros((N, NU))
+        share = self.dynamics.mass * 9.81 / np.maximum(reference.contact[:N].sum(axis=1), 1)
+        per_edge = share / 4 / self.dynamics.edges[2, 0]
+        for i in range(4):
+            u[:, 4 * i : 4 * i + 4] = (per_edge * reference.contact[:N, i])[:, None]
+        return self.dynamics.rollout(x0, u), u
+
+    def solve(
+        self,
+        state: MpcState,
+        reference: MpcReference,
+        initial: MpcSolution | None = None,
+        max_iterations: int = 10,
+        tolerance: float = 1e-7,
+    ) -> MpcSolution:
+        """SQP iterations until the step is below ``tolerance`` (relative cost change) or the limit.
+
+        Raises:
+            MpcInputError: bad state or reference.
+        """
+        c, N = self.config, self.config.knots
+        x0 = state.vector()
+        reference.validate(N)
+        started = time.perf_counter()
+        if initial is not None:
+            x_bar, u_bar = initial.x.copy(), initial.u.copy()
+        else:
+            x_bar, u_bar = self.initial_guess(state, reference)
+        lb, ub = input_bounds(c, reference.contact)
+        u_bar = np.clip(u_bar, lb, ub)
+        args = self._reference_args(reference)
+        previous = np.inf
+        iterations = 0
+        for iterations in range(1, max_iterations + 1):
+            x_next, A, B, Q, R, Nxu, q, r = (
+                v.full() for v in self.stage(x_bar[:N].T, u_bar.T, *(a[:, :N] for a in args))
+            )
+            A = A.reshape(NX, N, NX).transpose(1, 0, 2)
+            B = B.reshape(NX, N, NU).transpose(1, 0, 2)
+            Q = Q.reshape(NX, N, NX).transpose(1, 0, 2)
+            R = R.reshape(NU, N, NU).transpose(1, 0, 2) + REGULARISATION * np.eye(NU)
+            Nxu = Nxu.reshape(NX, N, NU).transpose(1, 0, 2)
+            q, r = q.T, r.T
+            defect = x_next.T - x_bar[1:]
+            no_constraints = np.zeros((0, NX + NU)), np.zeros((0, NX + NU))
+            for k, model in enumerate(self.models):
+                model.setLQR(
+                    A[k], B[k], Q[k], R[k], Nxu[k], *no_constraints, defect[k], q[k], r[k], np.zeros(0), np.zeros(0)
+                )
+                model.u_lb = lb[k] - u_bar[k]
+                model.u_ub = ub[k] - u_bar[k]
+            e_N, Ex_N = (v.full() for v in self.terminal(x_bar[N], *(a[:, N] for a in args), reference.L_final))
+            e_N = e_N.ravel()
+            self.terminal_model.setLQR(
+                np.eye(NX), np.zeros((NX, 1)), 2 * Ex_N.T @ Ex_N, np.eye(1), np.zeros((NX, 1)),
+                np.zeros((0, NX + 1)), np.zeros((0, NX + 1)), np.zeros(NX), 2 * Ex_N.T @ e_N, np.zeros(1),
+                np.zeros(0), np.zeros(0),
+            )  # fmt: skip
+            self.problem.x0 = x0 - x_bar[0]
+            self.solver.solve([np.zeros(NX)] * (N + 1), [np.zeros(NU)] * N, 20, False)
+            du = np.array(self.solver.us)
+            # Backtracking on the true cost, each trial rolled out through the nonlinear dynamics
+            # (so the iterate is always dynamically feasible).
+            if not np.isfinite(previous):
+                x_bar = self.dynamics.rollout(x0, u_bar)
+                previous = self.cost(x_bar, u_bar, reference)
+            for alpha in LINE_SEARCH:
+                u_try = np.clip(u_bar + alpha * du, lb, ub)
+                x_try = self.dynamics.rollout(x0, u_try)
+                current = self.cost(x_try, u_try, reference)
+                if current < previous:
+                    break
+            else:
+                break  # no descent along the Gauss-Newton step: converged as far as it goes
+            x_bar, u_bar = x_try, u_try
+            if previous - current <= tolerance * max(1.0, abs(current)):
+                break
+            previous = current
+        return MpcSolution(
+            x=x_bar,
+            u=u_bar,
+            cost=self.cost(x_bar, u_bar, reference),
+            stats={
+                "solver": "gauss-newton sqp + boxfddp",
+                "status": "converged" if iterations < max_iterations else "iteration limit",
+                "iterations": iterations,
+                "wall_time_s": time.perf_counter() - started,
+            },
+        )
