@@ -126,8 +126,9 @@ class FastMpc:
         u_bar = np.clip(u_bar, lb, ub)
         args = self._reference_args(reference)
         previous = np.inf
-        iterations = 0
-        for iterations in range(1, max_iterations + 1):
+        iterations, status = 0, "iteration limit"
+        while iterations < max_iterations:
+            iterations += 1
             x_next, A, B, Q, R, Nxu, q, r = (
                 v.full() for v in self.stage(x_bar[:N].T, u_bar.T, *(a[:, :N] for a in args))
             )
@@ -167,9 +168,11 @@ class FastMpc:
                 if current < previous:
                     break
             else:
-                break  # no descent along the Gauss-Newton step: converged as far as it goes
+                status = "converged"  # no descent along the Gauss-Newton step: stationary
+                break
             x_bar, u_bar = x_try, u_try
             if previous - current <= tolerance * max(1.0, abs(current)):
+                status = "converged"
                 break
             previous = current
         return MpcSolution(
@@ -178,7 +181,7 @@ class FastMpc:
             cost=self.cost(x_bar, u_bar, reference),
             stats={
                 "solver": "gauss-newton sqp + boxfddp",
-                "status": "converged" if iterations < max_iterations else "iteration limit",
+                "status": status,
                 "iterations": iterations,
                 "wall_time_s": time.perf_counter() - started,
             },

@@ -48,7 +48,8 @@ def test_fast_solution_matches_the_ipopt_reference(solvers, library, case):
     print(
         f"\n{case}: IPOPT {a.cost:.5f} ({a.stats['iterations']} it, {a.stats['wall_time_s']:.2f} s), "
         f"fast {b.cost:.5f} ({b.stats['iterations']} it, {b.stats['wall_time_s']:.2f} s); "
-        f"|Δr| {np.abs(a.r - b.r).max():.1e} m, |Δh| {np.abs(a.h - b.h).max():.1e}, |Δf| {np.abs(f_a - f_b).max():.1e} N"
+        f"|Δr| {np.abs(a.r - b.r).max():.1e} m, |Δh| {np.abs(a.h - b.h).max():.1e}, "
+        f"|Δf| {np.abs(f_a - f_b).max():.1e} N"
     )
     assert b.cost == pytest.approx(a.cost, rel=0.01)
     assert np.abs(a.r - b.r).max() < 2e-3  # [m]
