@@ -24,6 +24,7 @@ compare with IPOPT.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import casadi as ca
 import crocoddyl
@@ -34,7 +35,28 @@ from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcSta
 from kuavo_description.model import KuavoModel, load_kuavo
 
 LINE_SEARCH = (1.0, 0.5, 0.25, 0.125, 0.0625)
+LQ_ITERATIONS = 20  # BoxFDDP iterations per LQ subproblem (1-2 near the solution)
 REGULARISATION = 1e-9  # added to R: β of an unloaded edge has no cost curvature of its own
+
+
+@dataclass
+class LqProblem:
+    """min Σ ½δxᵀQδx + ½δuᵀRδu + δxᵀNδu + qᵀδx + rᵀδu + ½δx_NᵀQ_Nδx_N + q_Nᵀδx_N,
+    δx_{k+1} = A δx + B δu + defect, δx_0 = dx0, du_lb ≤ δu ≤ du_ub (per knot arrays)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    N: np.ndarray
+    q: np.ndarray
+    r: np.ndarray
+    defect: np.ndarray
+    Q_N: np.ndarray
+    q_N: np.ndarray
+    dx0: np.ndarray
+    du_lb: np.ndarray
+    du_ub: np.ndarray
 
 
 class FastMpc:
@@ -101,6 +123,49 @@ class FastMpc:
             u[:, 4 * i : 4 * i + 4] = (per_edge * reference.contact[:N, i])[:, None]
         return self.dynamics.rollout(x0, u), u
 
+    def linearise(
+        self, x0: np.ndarray, x_bar: np.ndarray, u_bar: np.ndarray, reference: MpcReference, lb, ub
+    ) -> LqProblem:
+        """The Gauss-Newton LQ subproblem around (x̄, ū) (module docstring, step 1)."""
+        N = self.config.knots
+        args = self._reference_args(reference)
+        x_next, A, B, Q, R, Nxu, q, r = (v.full() for v in self.stage(x_bar[:N].T, u_bar.T, *(a[:, :N] for a in args)))
+        e_N, Ex_N = (v.full() for v in self.terminal(x_bar[N], *(a[:, N] for a in args), reference.L_final))
+        return LqProblem(
+            A=A.reshape(NX, N, NX).transpose(1, 0, 2),
+            B=B.reshape(NX, N, NU).transpose(1, 0, 2),
+            Q=Q.reshape(NX, N, NX).transpose(1, 0, 2),
+            R=R.reshape(NU, N, NU).transpose(1, 0, 2) + REGULARISATION * np.eye(NU),
+            N=Nxu.reshape(NX, N, NU).transpose(1, 0, 2),
+            q=q.T,
+            r=r.T,
+            defect=x_next.T - x_bar[1:],
+            Q_N=2 * Ex_N.T @ Ex_N,
+            q_N=2 * Ex_N.T @ e_N.ravel(),
+            dx0=x0 - x_bar[0],
+            du_lb=lb - u_bar,
+            du_ub=ub - u_bar,
+        )
+
+    def solve_lq(self, lq: LqProblem) -> np.ndarray:
+        """δu of the LQ subproblem by crocoddyl's BoxFDDP (Riccati recursion with box-QPs)."""
+        no_constraints, none = np.zeros((0, NX + NU)), np.zeros(0)
+        for k, model in enumerate(self.models):
+            model.setLQR(
+                lq.A[k], lq.B[k], lq.Q[k], lq.R[k], lq.N[k], no_constraints, no_constraints,
+                lq.defect[k], lq.q[k], lq.r[k], none, none,
+            )  # fmt: skip
+            model.u_lb = lq.du_lb[k]
+            model.u_ub = lq.du_ub[k]
+        self.terminal_model.setLQR(
+            np.eye(NX), np.zeros((NX, 1)), lq.Q_N, np.eye(1), np.zeros((NX, 1)),
+            np.zeros((0, NX + 1)), np.zeros((0, NX + 1)), np.zeros(NX), lq.q_N, np.zeros(1), none, none,
+        )  # fmt: skip
+        self.problem.x0 = lq.dx0
+        N = self.config.knots
+        self.solver.solve([np.zeros(NX)] * (N + 1), [np.zeros(NU)] * N, LQ_ITERATIONS, False)
+        return np.array(self.solver.us)
+
     def solve(
         self,
         state: MpcState,
@@ -124,38 +189,11 @@ class FastMpc:
             x_bar, u_bar = self.initial_guess(state, reference)
         lb, ub = input_bounds(c, reference.contact)
         u_bar = np.clip(u_bar, lb, ub)
-        args = self._reference_args(reference)
         previous = np.inf
         iterations, status = 0, "iteration limit"
         while iterations < max_iterations:
             iterations += 1
-            x_next, A, B, Q, R, Nxu, q, r = (
-                v.full() for v in self.stage(x_bar[:N].T, u_bar.T, *(a[:, :N] for a in args))
-            )
-            A = A.reshape(NX, N, NX).transpose(1, 0, 2)
-            B = B.reshape(NX, N, NU).transpose(1, 0, 2)
-            Q = Q.reshape(NX, N, NX).transpose(1, 0, 2)
-            R = R.reshape(NU, N, NU).transpose(1, 0, 2) + REGULARISATION * np.eye(NU)
-            Nxu = Nxu.reshape(NX, N, NU).transpose(1, 0, 2)
-            q, r = q.T, r.T
-            defect = x_next.T - x_bar[1:]
-            no_constraints = np.zeros((0, NX + NU)), np.zeros((0, NX + NU))
-            for k, model in enumerate(self.models):
-                model.setLQR(
-                    A[k], B[k], Q[k], R[k], Nxu[k], *no_constraints, defect[k], q[k], r[k], np.zeros(0), np.zeros(0)
-                )
-                model.u_lb = lb[k] - u_bar[k]
-                model.u_ub = ub[k] - u_bar[k]
-            e_N, Ex_N = (v.full() for v in self.terminal(x_bar[N], *(a[:, N] for a in args), reference.L_final))
-            e_N = e_N.ravel()
-            self.terminal_model.setLQR(
-                np.eye(NX), np.zeros((NX, 1)), 2 * Ex_N.T @ Ex_N, np.eye(1), np.zeros((NX, 1)),
-                np.zeros((0, NX + 1)), np.zeros((0, NX + 1)), np.zeros(NX), 2 * Ex_N.T @ e_N, np.zeros(1),
-                np.zeros(0), np.zeros(0),
-            )  # fmt: skip
-            self.problem.x0 = x0 - x_bar[0]
-            self.solver.solve([np.zeros(NX)] * (N + 1), [np.zeros(NU)] * N, 20, False)
-            du = np.array(self.solver.us)
+            du = self.solve_lq(self.linearise(x0, x_bar, u_bar, reference, lb, ub))
             # Backtracking on the true cost, each trial rolled out through the nonlinear dynamics
             # (so the iterate is always dynamically feasible).
             if not np.isfinite(previous):

@@ -171,8 +171,107 @@ def bench_planner(quick: bool) -> list[BenchResult]:
     return results
 
 
+def bench_mpc(quick: bool) -> list[BenchResult]:
+    """Eq. (17) along the in-place plan (states taken from the plan, 10 ms apart, through launch,
+    flight and landing): the fast solver as real-time iterations (one SQP iteration from the
+    previous solution shifted by a knot) for CDM and SRBM, the fast solver and IPOPT to
+    convergence on the same states, and OSQP on the same LQ subproblem."""
+    from cdm_mpc.fast_solver import FastMpc
+    from cdm_mpc.inertia_model import InertiaModelConfig
+    from cdm_mpc.ipopt_solver import IpoptMpc
+    from cdm_mpc.problem import MpcConfig, MpcSolution, MpcState, input_bounds
+    from cdm_mpc.qp_baseline import OsqpLq
+    from cdm_mpc.reference import PlanReference
+    from cdm_planner.library import TrajectoryLibrary
+
+    plan = TrajectoryLibrary.load().trajectory("in_place")
+    ticks = np.arange(0.2, 1.4, 0.01)[: 8 if quick else None]
+    converged_ticks = ticks[:: max(1, len(ticks) // (2 if quick else 10))]
+    results: list[BenchResult] = []
+    kuavo = load_kuavo()
+
+    def state(ref) -> MpcState:
+        return MpcState(r=ref.r[0], rd=ref.rd[0], h=ref.h[0], L=ref.L[0], rho=ref.rho[0])
+
+    reference_median = {}
+    for model in ("cdm", "srbm"):
+        config = MpcConfig(inertia=InertiaModelConfig(model=model))
+        fast = FastMpc(config, kuavo)
+        windows = PlanReference(plan, 0.0, config, fast.dynamics.inertia)
+        ipopt_times, fast_times, gaps = [], [], []
+        for t in converged_ticks:
+            ref = windows.window(t)
+            a = IpoptMpc(config, kuavo).solve(state(ref), ref) if model == "cdm" or not quick else None
+            b = fast.solve(state(ref), ref, max_iterations=30)
+            fast_times.append(b.stats["wall_time_s"])
+            if a is not None:
+                ipopt_times.append(a.stats["wall_time_s"])
+                gaps.append(abs(b.cost - a.cost) / a.cost)
+        if ipopt_times:
+            reference_median[model] = float(np.median(ipopt_times))
+            results.append(
+                summarise(f"mpc ipopt reference {model}", np.array(ipopt_times), "ms", paper=20.0, notes="to 1e-9")
+            )
+        results.append(
+            summarise(
+                f"mpc fast converged {model}",
+                np.array(fast_times),
+                "ms",
+                paper=20.0,
+                reference_median=reference_median.get(model, 0.0) * 1e3 or None,
+                notes=f"cost within {100 * max(gaps, default=0):.3f} % of IPOPT",
+            )
+        )
+        previous, rti = None, []
+        for t in ticks:
+            ref = windows.window(t)
+            if previous is None:
+                previous = fast.solve(state(ref), ref, max_iterations=30)
+                continue
+            shifted = MpcSolution(
+                x=np.vstack([previous.x[1:], previous.x[-1:]]), u=np.vstack([previous.u[1:], previous.u[-1:]]),
+                cost=0.0, stats={},
+            )  # fmt: skip
+            previous = fast.solve(state(ref), ref, initial=shifted, max_iterations=1)
+            rti.append(previous.stats["wall_time_s"])
+        results.append(
+            summarise(
+                f"mpc fast real-time iteration {model}",
+                np.array(rti),
+                "ms",
+                paper=20.0,
+                reference_median=reference_median.get(model, 0.0) * 1e3 or None,
+                notes="1 SQP iteration from the shifted solution; goal <= 2 ms median, <= 5 ms p99",
+            )
+        )
+        if model == "cdm":
+            ref = windows.window(ticks[0])
+            x0 = state(ref).vector()
+            x_bar, u_bar = fast.initial_guess(state(ref), ref)
+            lb, ub = input_bounds(config, ref.contact)
+            lq = fast.linearise(x0, x_bar, u_bar, ref, lb, ub)
+            lq_times = time_calls(lambda lq=lq, fast=fast: fast.solve_lq(lq), 3 if quick else 10, warmup=1)
+            osqp_solver = OsqpLq(lq, eps=1e-3)
+            osqp_times = time_calls(lambda lq=lq, s=osqp_solver: s.solve(lq), 1, warmup=0)
+            _, status = osqp_solver.solve(lq)
+            results.append(
+                summarise(
+                    "mpc LQ subproblem boxfddp", lq_times, "ms", reference_median=float(osqp_times[0] * 1e3),
+                    notes="first (cold) subproblem, 20 BoxFDDP iterations; reference: OSQP",
+                )
+            )  # fmt: skip
+            results.append(
+                summarise(
+                    "mpc LQ subproblem osqp", osqp_times, "ms",
+                    notes=f"same QP, 5224 variables, eps 1e-3: {status}",
+                )
+            )  # fmt: skip
+    return results
+
+
 BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "model": bench_model,
     "sim": bench_sim,
     "planner": bench_planner,
+    "mpc": bench_mpc,
 }
