@@ -50,6 +50,18 @@ def test_bench_quick_writes_json(tmp_path):
     assert "median" in result.stdout
 
 
+@pytest.mark.slow
+def test_planner_and_mpc_benchmarks_run_quick():
+    """The solver benchmarks run end to end and give the records the README quotes."""
+    from kuavo_bringup.benchmarks import BENCHMARKS
+
+    records = BENCHMARKS["planner"](True) + BENCHMARKS["mpc"](True)
+    names = [r.name for r in records]
+    assert "planner cold forward_1.0" in names and "planner warm 0.75 m/s" in names
+    assert "mpc fast real-time iteration cdm" in names and "mpc ipopt reference cdm" in names
+    assert all(r.median > 0 and r.p99 >= r.median for r in records)
+
+
 def test_bench_rejects_unknown_names():
     result = subprocess.run(
         [str(REPO_ROOT / "kuavo"), "bench", "warp-drive"], capture_output=True, text=True, timeout=120

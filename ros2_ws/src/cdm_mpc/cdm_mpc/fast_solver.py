@@ -31,7 +31,7 @@ import crocoddyl
 import numpy as np
 
 from cdm_mpc.dynamics import CentroidalDynamics
-from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcState, input_bounds
+from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcState, initial_inputs, input_bounds
 from kuavo_description.model import KuavoModel, load_kuavo
 
 LINE_SEARCH = (1.0, 0.5, 0.25, 0.125, 0.0625)
@@ -113,15 +113,9 @@ class FastMpc:
         return stage + float(np.sum(e_N.full() ** 2))
 
     def initial_guess(self, state: MpcState, reference: MpcReference) -> tuple[np.ndarray, np.ndarray]:
-        """The weight shared over the contact points of each knot, rolled out from the state."""
-        N = self.config.knots
-        x0 = state.vector()
-        u = np.zeros((N, NU))
-        share = self.dynamics.mass * 9.81 / np.maximum(reference.contact[:N].sum(axis=1), 1)
-        per_edge = share / 4 / self.dynamics.edges[2, 0]
-        for i in range(4):
-            u[:, 4 * i : 4 * i + 4] = (per_edge * reference.contact[:N, i])[:, None]
-        return self.dynamics.rollout(x0, u), u
+        """:func:`cdm_mpc.problem.initial_inputs` rolled out from the state."""
+        u = initial_inputs(reference, self.dynamics.edges, self.dynamics.mass)
+        return self.dynamics.rollout(state.vector(), u), u
 
     def linearise(
         self, x0: np.ndarray, x_bar: np.ndarray, u_bar: np.ndarray, reference: MpcReference, lb, ub
@@ -206,7 +200,7 @@ class FastMpc:
                 if current < previous:
                     break
             else:
-                status = "converged"  # no descent along the Gauss-Newton step: stationary
+                status = "no descent"  # the Gauss-Newton step does not lower the cost: stuck or stationary
                 break
             x_bar, u_bar = x_try, u_try
             if previous - current <= tolerance * max(1.0, abs(current)):

@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 
 from cdm_mpc.dynamics import CentroidalDynamics
-from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcState, input_bounds
+from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcState, initial_inputs, input_bounds
 from kuavo_description.model import KuavoModel, load_kuavo
 
 
@@ -77,11 +77,7 @@ class IpoptMpc:
             opti.set_initial(self.X, initial.x.T)
             opti.set_initial(self.U, initial.u.T)
         else:
-            u = np.zeros((N, NU))
-            weight_share = self.dynamics.mass * 9.81 / np.maximum(reference.contact[:N].sum(axis=1), 1)
-            per_edge = weight_share / 4 / self.dynamics.edges[2, 0]
-            for i in range(4):
-                u[:, 4 * i : 4 * i + 4] = (per_edge * reference.contact[:N, i])[:, None]
+            u = initial_inputs(reference, self.dynamics.edges, self.dynamics.mass)
             opti.set_initial(self.U, u.T)
             opti.set_initial(self.X, self.dynamics.rollout(x0, u).T)
         started = time.perf_counter()

@@ -144,6 +144,7 @@ class MpcReference:
         contact: contact schedule (N+1, 4) bool.
         L_final: L*_N [rad].
         L: the orientation along the horizon implied by the plan (N+1, 3), for review only.
+        f: the plan's contact forces (N+1, 4, 3) [N]: an initial guess for the solvers, not tracked.
     """
 
     r: np.ndarray
@@ -153,6 +154,7 @@ class MpcReference:
     contact: np.ndarray
     L_final: np.ndarray
     L: np.ndarray | None = None
+    f: np.ndarray | None = None
 
     def validate(self, knots: int) -> None:
         shapes = {
@@ -205,6 +207,30 @@ class MpcSolution:
     @property
     def beta(self) -> np.ndarray:
         return self.u[:, SLICE_BETA].reshape(-1, 4, 4)
+
+
+INTERIOR = 1.0  # [N] margin of an initial β from its bound
+
+
+def initial_inputs(reference: MpcReference, edges: np.ndarray, mass: float) -> np.ndarray:
+    """u_0 … u_{N−1} to start a solver from: the reference forces as pyramid coefficients
+    (non-negative least squares per point), else the weight shared by the points in contact."""
+    from scipy.optimize import nnls
+
+    contact = np.asarray(reference.contact, dtype=bool)
+    n = contact.shape[0] - 1
+    u = np.zeros((n, NU))
+    if reference.f is not None:
+        for k in range(n):
+            for i in np.flatnonzero(contact[k]):
+                # Strictly inside β ≥ 0 (by 1 N): a start on the bound stalls the box-QPs.
+                u[k, 4 * i : 4 * i + 4] = nnls(edges, reference.f[k, i])[0] + INTERIOR
+        return u
+    share = mass * GRAVITY / np.maximum(contact[:n].sum(axis=1), 1)
+    per_edge = share / N_EDGES / edges[2, 0]
+    for i in range(N_POINTS):
+        u[:, 4 * i : 4 * i + 4] = (per_edge * contact[:n, i])[:, None]
+    return u
 
 
 def input_bounds(config: MpcConfig, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

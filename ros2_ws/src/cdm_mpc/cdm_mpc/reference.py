@@ -53,6 +53,7 @@ class PlanReference:
         self.rd = _interpolate(t, plan.t, plan.rd)
         self.h = _interpolate(t, plan.t, plan.h)
         self.rho = _interpolate(t, plan.t, plan.rho)
+        self.f = plan.f[interval]  # the planner's forces are piecewise constant over its intervals
         self.contact = np.repeat(plan.stance[interval][:, None], 4, axis=1)
         xi = self.r - self.rho.mean(axis=1)
         self.L = inertia.integrate_orientation(np.zeros(3), xi[:-1], self.h[:-1], dt)
@@ -73,4 +74,5 @@ class PlanReference:
             contact=self.contact[idx],
             L_final=self.L[idx[-1]].copy(),
             L=self.L[idx],
+            f=self.f[idx],
         )
