@@ -24,12 +24,14 @@ compare with IPOPT.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import casadi as ca
 import crocoddyl
 import numpy as np
 
+from cdm_mpc.compiled import CompilerUnavailable, compile_function
 from cdm_mpc.dynamics import CentroidalDynamics
 from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcState, initial_inputs, input_bounds
 from kuavo_description.model import KuavoModel, load_kuavo
@@ -62,7 +64,8 @@ class LqProblem:
 class FastMpc:
     """Gauss-Newton SQP + BoxFDDP (module docstring)."""
 
-    def __init__(self, config: MpcConfig | None = None, kuavo: KuavoModel | None = None) -> None:
+    def __init__(self, config: MpcConfig | None = None, kuavo: KuavoModel | None = None, compiled: bool = True) -> None:
+        """``compiled``: evaluate the linearisation as C code (:mod:`cdm_mpc.compiled`) when a compiler exists."""
         self.config = config or MpcConfig()
         self.dynamics = dyn = CentroidalDynamics(self.config, kuavo or load_kuavo())
         N = self.config.knots
@@ -77,17 +80,23 @@ class FastMpc:
             "stage",
             [x, u, r_ref, rd_ref, h_ref, rho_ref, mask],
             [
-                x_next,
+                ca.densify(x_next),
                 ca.densify(ca.jacobian(x_next, x)),
                 ca.densify(ca.jacobian(x_next, u)),
                 ca.densify(2 * Ex.T @ Ex),
                 ca.densify(2 * Eu.T @ Eu),
                 ca.densify(2 * Ex.T @ Eu),
-                2 * Ex.T @ e,
-                2 * Eu.T @ e,
+                ca.densify(2 * Ex.T @ e),
+                ca.densify(2 * Eu.T @ e),
             ],
         )
         self.stage = stage.map(N)
+        self.stage_compiled = None
+        if compiled:
+            try:
+                self.stage_compiled = compile_function(self.stage)
+            except CompilerUnavailable as exc:
+                warnings.warn(f"fast MPC falls back to CasADi's evaluator: {exc}", stacklevel=2)
         e_N = dyn.terminal_residual(x, r_ref, rd_ref, h_ref, rho_ref, mask, L_final)
         self.terminal = ca.Function(
             "terminal", [x, r_ref, rd_ref, h_ref, rho_ref, mask, L_final], [e_N, ca.jacobian(e_N, x)]
@@ -123,7 +132,11 @@ class FastMpc:
         """The Gauss-Newton LQ subproblem around (x̄, ū) (module docstring, step 1)."""
         N = self.config.knots
         args = self._reference_args(reference)
-        x_next, A, B, Q, R, Nxu, q, r = (v.full() for v in self.stage(x_bar[:N].T, u_bar.T, *(a[:, :N] for a in args)))
+        inputs = (x_bar[:N].T, u_bar.T, *(a[:, :N] for a in args))
+        if self.stage_compiled is not None:
+            x_next, A, B, Q, R, Nxu, q, r = (v.copy() for v in self.stage_compiled(*inputs))
+        else:
+            x_next, A, B, Q, R, Nxu, q, r = (v.full() for v in self.stage(*inputs))
         e_N, Ex_N = (v.full() for v in self.terminal(x_bar[N], *(a[:, N] for a in args), reference.L_final))
         return LqProblem(
             A=A.reshape(NX, N, NX).transpose(1, 0, 2),
@@ -157,7 +170,8 @@ class FastMpc:
         )  # fmt: skip
         self.problem.x0 = lq.dx0
         N = self.config.knots
-        self.solver.solve([np.zeros(NX)] * (N + 1), [np.zeros(NU)] * N, LQ_ITERATIONS, False)
+        feasible = not np.any(lq.defect) and not np.any(lq.dx0)
+        self.solver.solve([np.zeros(NX)] * (N + 1), [np.zeros(NU)] * N, LQ_ITERATIONS, feasible)
         return np.array(self.solver.us)
 
     def solve(
@@ -183,6 +197,9 @@ class FastMpc:
             x_bar, u_bar = self.initial_guess(state, reference)
         lb, ub = input_bounds(c, reference.contact)
         u_bar = np.clip(u_bar, lb, ub)
+        # Every iterate is a rollout from x_0: the LQ subproblems have no defects and
+        # BoxFDDP starts feasible (an infeasible start made its line search crawl).
+        x_bar = self.dynamics.rollout(x0, u_bar)
         previous = np.inf
         iterations, status = 0, "iteration limit"
         while iterations < max_iterations:
@@ -191,7 +208,6 @@ class FastMpc:
             # Backtracking on the true cost, each trial rolled out through the nonlinear dynamics
             # (so the iterate is always dynamically feasible).
             if not np.isfinite(previous):
-                x_bar = self.dynamics.rollout(x0, u_bar)
                 previous = self.cost(x_bar, u_bar, reference)
             for alpha in LINE_SEARCH:
                 u_try = np.clip(u_bar + alpha * du, lb, ub)
