@@ -197,11 +197,12 @@ def bench_mpc(quick: bool) -> list[BenchResult]:
     for model in ("cdm", "srbm"):
         config = MpcConfig(inertia=InertiaModelConfig(model=model))
         fast = FastMpc(config, kuavo)
+        ipopt = IpoptMpc(config, kuavo) if model == "cdm" or not quick else None
         windows = PlanReference(plan, 0.0, config, fast.dynamics.inertia)
         ipopt_times, fast_times, gaps = [], [], []
         for t in converged_ticks:
             ref = windows.window(t)
-            a = IpoptMpc(config, kuavo).solve(state(ref), ref) if model == "cdm" or not quick else None
+            a = ipopt.solve(state(ref), ref) if ipopt is not None else None
             b = fast.solve(state(ref), ref, max_iterations=30)
             fast_times.append(b.stats["wall_time_s"])
             if a is not None:
