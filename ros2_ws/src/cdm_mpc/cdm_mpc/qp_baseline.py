@@ -88,5 +88,5 @@ class OsqpLq:
         """δu (N, nu) and OSQP's status text."""
         P, c, A, lower, upper = lq_to_qp(lq)
         self.solver.update(Px=P.data, Ax=A.data, q=c, l=lower, u=upper)
-        result = self.solver.solve()
+        result = self.solver.solve(raise_error=False)
         return np.asarray(result.x[self.n_x :]).reshape(self.shape), result.info.status

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cdm_planner.jumps import FORWARD
-from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed
+from cdm_planner.kinodynamic import KinodynamicPlanner, PlannerConfig, PlanningFailed
 from cdm_planner.library import TrajectoryLibrary, source_library_dir
 from cdm_planner.verification import verify
 
@@ -40,9 +40,10 @@ def test_the_solve_is_reproducible(cold):
         np.testing.assert_allclose(getattr(cold, name), getattr(stored, name), atol=1e-6, err_msg=name)
 
 
-def test_infeasible_targets_fail_loudly(planner):
+def test_infeasible_targets_fail_loudly():
+    """9 m/s is far beyond the robot: IPOPT gives up (here after 40 iterations) and the planner says so."""
     import dataclasses
 
     spec = dataclasses.replace(FORWARD[1], name="forward_9", takeoff_velocity_x=9.0)
     with pytest.raises(PlanningFailed, match="forward_9: IPOPT"):
-        planner.solve(spec)
+        KinodynamicPlanner(PlannerConfig(max_iter=40)).solve(spec)
