@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "cdm_mpc"
@@ -9,6 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -17,5 +20,5 @@ setup(
     description="Real-time CDM-MPC with non-constant centroidal inertia (Eq. 8-17) and the SRBM-MPC baseline.",
     license="BSD-3-Clause",
     tests_require=["pytest"],
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["mpc_node = cdm_mpc.mpc_node:main"]},
 )

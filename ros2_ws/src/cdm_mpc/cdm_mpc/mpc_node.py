@@ -1,0 +1,211 @@
+"""``mpc_node``: /odom + /joint_states + /planner/reference → /mpc/plan at 100 Hz (first version).
+
+Lockstep-aware: the node acts on every state whose stamp is a multiple of ``period``
+(10 ms), pairing /odom with the /joint_states of the same stamp, and stamps the plan
+with that state's time (``state_stamp`` in the plan's metadata). Each solve is one
+real-time SQP iteration (:class:`cdm_mpc.fast_solver.FastMpc`) from the previous solution
+shifted by one knot; a new reference or no previous solution gets ``cold_iterations``.
+Without a plan the reference is "stand where you are".
+
+A failed solve, or one whose result is not finite, re-publishes the previous plan shifted
+by one knot and counts it in /diagnostics; without a previous plan nothing is published.
+/mpc/plan uses the encoding of :mod:`cdm_planner.reference_codec` with the channels
+t, stance, r, rd, h, L, rho, f.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from cdm_mpc.fast_solver import FastMpc
+from cdm_mpc.inertia_model import InertiaModelConfig
+from cdm_mpc.problem import MpcConfig, MpcInputError, MpcReference, MpcSolution
+from cdm_mpc.reference import PlanReference
+from cdm_mpc.state_adapter import StateAdapter
+from cdm_planner import reference_codec
+from kuavo_description.model import load_kuavo
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
+
+MAX_PENDING = 200
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class MpcNode(Node):
+    def __init__(self) -> None:
+        super().__init__("mpc_node")
+        ro = ParameterDescriptor(read_only=True)
+        model = str(self.declare_parameter("inertia_model", "cdm", ro).value)
+        self.period = float(self.declare_parameter("period", 0.01, ro).value)
+        self.iterations = int(self.declare_parameter("max_iterations", 1, ro).value)
+        self.cold_iterations = int(self.declare_parameter("cold_iterations", 10, ro).value)
+        self.config = MpcConfig(inertia=InertiaModelConfig(model=model))
+        if abs(self.period - self.config.dt) > 1e-12:
+            raise ValueError(f"period must equal the MPC knot spacing {self.config.dt} s, got {self.period}")
+        self.kuavo = load_kuavo()
+        self.mpc = FastMpc(self.config, self.kuavo)
+        self.adapter = StateAdapter(self.kuavo)
+        self.names = self.kuavo.joint_names
+        self.reasons = ReasonLog(self)
+        self.joints: dict[int, JointState] = {}
+        self.plan: PlanReference | None = None
+        self.plan_id = None
+        self.previous: MpcSolution | None = None
+        self.previous_plan_id = None
+        self.standing: MpcReference | None = None
+        self.counts = {"solves": 0, "failed": 0, "reused": 0, "rejected": 0}
+        self.last_solve_ms = float("nan")
+        self.pub = self.create_publisher(Float64MultiArray, "/mpc/plan", STREAM_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, "/joint_states", self._on_joints, STREAM_QOS)
+        self.create_subscription(Odometry, "/odom", self._on_odom, STREAM_QOS)
+        self.create_subscription(Float64MultiArray, "/planner/reference", self._on_reference, LATCHED_QOS)
+        self.create_timer(0.1, self._diagnostics)
+        self.get_logger().info(f"{model.upper()} MPC ready: N={self.config.knots}, dt={self.config.dt} s")
+
+    def _on_reference(self, msg: Float64MultiArray) -> None:
+        try:
+            trajectory, header = reference_codec.msg_to_trajectory(msg)
+            self.plan = PlanReference(trajectory, header.t_start, self.config, self.mpc.dynamics.inertia)
+            self.plan_id = header.jump_id
+        except (reference_codec.ReferenceRejected, MpcInputError) as exc:
+            self.counts["rejected"] += 1
+            self.reasons.warn("/planner/reference", str(exc))
+
+    def _on_joints(self, msg: JointState) -> None:
+        self.joints[round(_stamp(msg) * 1e6)] = msg
+        if len(self.joints) > MAX_PENDING:
+            del self.joints[min(self.joints)]
+
+    def _on_odom(self, msg: Odometry) -> None:
+        t = _stamp(msg)
+        if abs(t / self.period - round(t / self.period)) > 1e-6:
+            return  # not an MPC tick
+        joints = self.joints.pop(round(t * 1e6), None)
+        if joints is None:
+            self.counts["rejected"] += 1
+            self.reasons.warn("/odom", f"no /joint_states with the stamp t={t:.3f} s")
+            return
+        try:
+            q, v = self._configuration(msg, joints)
+            state = self.adapter.state(q, v)
+            reference = self._reference(t, state)
+        except (MpcInputError, ValueError) as exc:
+            self.counts["rejected"] += 1
+            self.reasons.warn("state", str(exc))
+            return
+        self._solve_and_publish(t, state, reference)
+
+    def _configuration(self, odom: Odometry, joints: JointState) -> tuple[np.ndarray, np.ndarray]:
+        index = {n: i for i, n in enumerate(joints.name)}
+        missing = [n for n in self.names if n not in index]
+        if missing or len(joints.position) != len(joints.name) or len(joints.velocity) != len(joints.name):
+            raise MpcInputError(f"joint states lack {missing} or have inconsistent lengths")
+        p, o = odom.pose.pose.position, odom.pose.pose.orientation
+        lin, ang = odom.twist.twist.linear, odom.twist.twist.angular
+        q = np.zeros(self.kuavo.pin_model.nq)
+        v = np.zeros(self.kuavo.pin_model.nv)
+        q[0:7] = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+        v[0:6] = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+        q[self.kuavo.pin_q_index] = [joints.position[index[n]] for n in self.names]
+        v[self.kuavo.pin_v_index] = [joints.velocity[index[n]] for n in self.names]
+        return q, v
+
+    def _reference(self, t: float, state) -> MpcReference:
+        if self.plan is not None:
+            return self.plan.window(t)
+        if self.standing is None:
+            n = self.config.knots + 1
+            yaw = float(state.L[2])
+            self.standing = MpcReference(
+                r=np.tile(state.r, (n, 1)),
+                rd=np.zeros((n, 3)),
+                h=np.zeros((n, 3)),
+                rho=np.tile(state.rho, (n, 1, 1)),
+                contact=np.ones((n, 4), dtype=bool),
+                L_final=np.array([0.0, 0.0, yaw]),
+            )
+        return self.standing
+
+    def _solve_and_publish(self, t: float, state, reference: MpcReference) -> None:
+        warm = self.previous is not None and self.previous_plan_id == self.plan_id
+        initial = _shifted(self.previous) if warm else None
+        try:
+            solution = self.mpc.solve(
+                state, reference, initial=initial, max_iterations=self.iterations if warm else self.cold_iterations
+            )
+            if not (np.all(np.isfinite(solution.x)) and np.all(np.isfinite(solution.u))):
+                raise MpcInputError("non-finite solution")
+            self.counts["solves"] += 1
+            self.last_solve_ms = solution.stats["wall_time_s"] * 1e3
+        except Exception as exc:  # any solver failure (incl. crocoddyl's own exception type): reuse, count, log
+            self.counts["failed"] += 1
+            self.reasons.warn("solve", str(exc))
+            if self.previous is None:
+                return
+            solution = _shifted(self.previous)
+            self.counts["reused"] += 1
+        self.previous, self.previous_plan_id = solution, self.plan_id
+        self.pub.publish(self._encode(t, solution, reference))
+
+    def _encode(self, t: float, solution: MpcSolution, reference: MpcReference) -> Float64MultiArray:
+        n = solution.x.shape[0]
+        f = np.einsum("ij,kpj->kpi", self.mpc.dynamics.edges, solution.beta)
+        f = np.vstack([f, f[-1:]])  # inputs live on intervals: hold the last for knot N
+        channels = {
+            "t": np.arange(n) * self.config.dt,
+            "stance": reference.contact.astype(float),
+            "r": solution.r,
+            "rd": solution.rd,
+            "h": solution.h,
+            "L": solution.L,
+            "rho": solution.rho.reshape(n, 12),
+            "f": f.reshape(n, 12),
+        }
+        meta = {
+            "kind": "mpc_plan",
+            "state_stamp": float(t),
+            "t_start": float(t),
+            "jump_id": self.plan_id if self.plan_id is not None else 0,
+            "inertia_model": self.config.inertia.model,
+            "iterations": solution.stats.get("iterations", 0),
+        }
+        return reference_codec.encode_channels(channels, meta)
+
+    def _diagnostics(self) -> None:
+        values = {
+            **self.counts,
+            "last_solve_ms": self.last_solve_ms,
+            "inertia_model": self.config.inertia.model,
+            "reference": "plan" if self.plan is not None else "standing",
+        }
+        level = DiagnosticStatus.WARN if self.counts["failed"] else DiagnosticStatus.OK
+        message = "running" if math.isfinite(self.last_solve_ms) else "waiting for state"
+        self.diag_pub.publish(diagnostic(self, level, message, values))
+
+
+def _shifted(solution: MpcSolution) -> MpcSolution:
+    return MpcSolution(
+        x=np.vstack([solution.x[1:], solution.x[-1:]]),
+        u=np.vstack([solution.u[1:], solution.u[-1:]]),
+        cost=float("nan"),
+        stats={**solution.stats, "shifted": True},
+    )
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(MpcNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,78 @@
+"""mpc_node as a real process: states at the MPC ticks give plans stamped with those states; bad states are refused."""
+
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from cdm_planner import reference_codec
+from cdm_planner.library import TrajectoryLibrary, source_library_dir
+from kuavo_bringup.ros_graph import Graph, NodeSpec, TopicExpectation
+from kuavo_description.model import load_kuavo
+from kuavo_description.ros_common import LATCHED_QOS
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def stamp(msg, t: float) -> None:
+    msg.header.stamp.sec = int(t)
+    msg.header.stamp.nanosec = round((t - int(t)) * 1e9)
+
+
+def state_messages(kuavo, q, t, position_x=None):
+    joints = JointState()
+    stamp(joints, t)
+    joints.name = list(kuavo.joint_names)
+    joints.position = [float(x) for x in q[kuavo.pin_q_index]]
+    joints.velocity = [0.0] * len(kuavo.joint_names)
+    odom = Odometry()
+    stamp(odom, t)
+    odom.header.frame_id = "odom"
+    p = odom.pose.pose.position
+    p.x, p.y, p.z = (float(x) for x in q[0:3])
+    if position_x is not None:
+        p.x = position_x
+    o = odom.pose.pose.orientation
+    o.x, o.y, o.z, o.w = (float(x) for x in q[3:7])
+    return joints, odom
+
+
+def test_mpc_node_answers_each_tick_with_a_plan():
+    kuavo = load_kuavo()
+    plan = TrajectoryLibrary.load(source_library_dir()).trajectory("in_place")
+    plans, diagnostics = [], []
+    with Graph([NodeSpec("mpc_node", "cdm_mpc", "mpc_node")], quiet=True) as graph:
+        graph.subscribe(Float64MultiArray, "/mpc/plan", plans.append)
+        graph.subscribe(DiagnosticArray, "/diagnostics", diagnostics.append)
+        reference = graph.publisher(Float64MultiArray, "/planner/reference", qos=LATCHED_QOS)
+        joints_pub = graph.publisher(JointState, "/joint_states")
+        odom_pub = graph.publisher(Odometry, "/odom")
+        graph.wait_until_up([TopicExpectation("/odom"), TopicExpectation("/joint_states")], timeout=60.0)
+        reference.publish(reference_codec.trajectory_to_msg(plan, t_start=0.0, jump_id=1))
+        graph.spin(1.0)
+        ticks = [0.0, 0.01, 0.02, 0.03]
+        for t in [*ticks, 0.015]:  # 0.015 s is not an MPC tick: no plan for it
+            joints, odom = state_messages(kuavo, plan.q[0], t)
+            joints_pub.publish(joints)
+            odom_pub.publish(odom)
+        joints, odom = state_messages(kuavo, plan.q[0], 0.04, position_x=float("nan"))
+        joints_pub.publish(joints)
+        odom_pub.publish(odom)  # non-finite: refused
+        deadline = time.monotonic() + 90.0
+        while len(plans) < len(ticks) and time.monotonic() < deadline:
+            graph.check_alive()
+            graph.spin(0.2)
+        graph.spin(1.0)
+    assert len(plans) == len(ticks), "\n".join(graph.output["mpc_node"][-20:])
+    for msg, t in zip(plans, ticks, strict=True):
+        channels, meta = reference_codec.decode_channels(msg)
+        assert float(meta["state_stamp"]) == pytest.approx(t) and meta["kind"] == "mpc_plan"
+        assert channels["r"].shape == (101, 3)
+        assert np.all(np.isfinite(msg.data))
+        np.testing.assert_allclose(channels["r"][0], plan.r[0], atol=1e-6)  # starts at the state it was given
+    last = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    assert last["solves"] == str(len(ticks)) and last["rejected"] == "1" and last["reference"] == "plan", last
