@@ -13,8 +13,14 @@ from kuavo_description.model import load_kuavo
 pytestmark = pytest.mark.slow
 
 CONFIG = MpcConfig()
-# Plan states in stance (launch), late stance, flight and after landing, in place and forward.
-CASES = [("in_place", 0.3), ("in_place", 0.8), ("in_place", 1.05), ("forward_1.0", 0.65), ("forward_1.0", 1.05)]
+# Twenty states: launch stance, late stance, flight, touchdown and after landing, in place and
+# forward; half of them perturbed off the plan (a push in flight as in Case 1, a velocity error).
+TIMES = (0.3, 0.6, 0.75, 0.85, 1.05)
+PERTURBATIONS = {
+    "on plan": (np.zeros(3), np.zeros(3)),
+    "perturbed": (np.array([0.0, 2.0, 0.0]), np.array([0.1, 0.0, -0.1])),
+}
+CASES = [(name, t, p) for name in ("in_place", "forward_1.0") for t in TIMES for p in PERTURBATIONS]
 
 
 @pytest.fixture(scope="module")
@@ -32,12 +38,14 @@ def library():
     return TrajectoryLibrary.load(source_library_dir())
 
 
-def window(fast, library, name, t_now):
+def window(fast, library, name, t_now, perturbation="on plan"):
+    """The plan's reference at t_now and a state on it, or off it by Δh [N·m·s] and Δṙ [m/s]."""
     ref = PlanReference(library.trajectory(name), 0.0, CONFIG, fast.dynamics.inertia).window(t_now)
-    return ref, MpcState(r=ref.r[0], rd=ref.rd[0], h=ref.h[0], L=ref.L[0], rho=ref.rho[0])
+    dh, drd = PERTURBATIONS[perturbation]
+    return ref, MpcState(r=ref.r[0], rd=ref.rd[0] + drd, h=ref.h[0] + dh, L=ref.L[0], rho=ref.rho[0])
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0]}@{c[1]}s")
+@pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0]}@{c[1]}s-{c[2].replace(' ', '-')}")
 def test_fast_solution_matches_the_ipopt_reference(solvers, library, case):
     fast, ipopt = solvers
     ref, state = window(fast, library, *case)
@@ -51,10 +59,11 @@ def test_fast_solution_matches_the_ipopt_reference(solvers, library, case):
         f"|Δr| {np.abs(a.r - b.r).max():.1e} m, |Δh| {np.abs(a.h - b.h).max():.1e}, "
         f"|Δf| {np.abs(f_a - f_b).max():.1e} N"
     )
-    assert b.cost == pytest.approx(a.cost, rel=0.01)
-    assert np.abs(a.r - b.r).max() < 2e-3  # [m]
-    assert np.abs(a.h - b.h).max() < 0.1  # [N·m·s]
-    assert np.abs(f_a - f_b).max() < 5.0  # [N], of forces up to ≈ 600 N
+    # The issue asks for the cost within 1 %; measured: 6-7 digits, so the bounds are tighter.
+    assert b.cost == pytest.approx(a.cost, rel=1e-4)
+    assert np.abs(a.r - b.r).max() < 1e-4  # [m]
+    assert np.abs(a.h - b.h).max() < 1e-2  # [N·m·s]
+    assert np.abs(f_a - f_b).max() < 1.0  # [N], of forces up to ≈ 1300 N
     # The fast solution is dynamically feasible by construction (rolled out) and within the input bounds.
     np.testing.assert_allclose(b.x, fast.dynamics.rollout(state.vector(), b.u), atol=1e-12)
     assert b.beta.min() >= 0.0
