@@ -63,7 +63,7 @@ def test_fast_solution_matches_the_ipopt_reference(solvers, library, case):
     assert b.cost == pytest.approx(a.cost, rel=1e-4)
     assert np.abs(a.r - b.r).max() < 1e-4  # [m]
     assert np.abs(a.h - b.h).max() < 1e-2  # [N·m·s]
-    assert np.abs(f_a - f_b).max() < 1.0  # [N], of forces up to ≈ 1300 N
+    assert np.abs(f_a - f_b).max() < 1.0  # [N]
     # The fast solution is dynamically feasible by construction (rolled out) and within the input bounds.
     np.testing.assert_allclose(b.x, fast.dynamics.rollout(state.vector(), b.u), atol=1e-12)
     assert b.beta.min() >= 0.0

@@ -94,7 +94,7 @@ def flight_rollout(kuavo, omega_pitch=3.0, tuck_time=0.25, duration=0.4):
     m = kuavo.mj_model
     d = mujoco.MjData(m)
     q0 = kuavo.q_nominal.copy()
-    q0[2] = 2.0
+    q0[2] = 2.0 + 5.0 * duration**2  # high enough to fall freely for the whole rollout
     d.qpos[:] = kuavo.mj_qpos_from_pin(q0)
     v0 = np.zeros(kuavo.pin_model.nv)
     v0[4] = omega_pitch
@@ -145,4 +145,49 @@ def test_in_flight_cdm_predicts_the_rotation_srbm_misses(kuavo, cdm, srbm):
         f"SRBM {L_srbm[1]:.3f} (error {e_srbm:.3f}) rad"
     )
     assert abs(L_cdm[1] - L_srbm[1]) > 0.05  # the two models disagree visibly
+    assert e_cdm < 0.5 * e_srbm
+
+
+def test_the_mpc_predicts_the_flight_rotation_with_cdm_not_with_srbm(kuavo):
+    """Through the MPC itself: a 1 s flight horizon whose reference feet follow the MuJoCo tuck.
+
+    The solution's L (Eq. 15 inside the MPC) is compared with the rotation Pinocchio computes
+    along the rollout, for the CDM and the SRBM option of the same solver.
+    """
+    import dataclasses
+
+    from cdm_mpc.fast_solver import FastMpc
+    from cdm_mpc.problem import MpcConfig, MpcReference, MpcState
+
+    base = MpcConfig()
+    qs, vs, dt_sim = flight_rollout(kuavo, duration=1.01)
+    stride = round(base.dt / dt_sim)
+    model, data = kuavo.pin_model, kuavo.create_pin_data()
+    r, rd, h, rho, truth = [], [], [], [], []
+    for q, v in zip(qs[::stride], vs[::stride], strict=True):
+        pin.ccrba(model, data, q, v)
+        r.append(data.com[0].copy())
+        rd.append(data.hg.linear / kuavo.total_mass)
+        h.append(data.hg.angular.copy())
+        truth.append(np.linalg.solve(data.Ig.inertia, data.hg.angular))
+        pin.framesForwardKinematics(model, data, q)
+        rho.append([data.oMf[i].translation.copy() for i in kuavo.contact_frame_ids])
+    n = base.knots + 1
+    r, rd, h, rho = (np.array(a)[:n] for a in (r, rd, h, rho))
+    L_true = np.vstack([np.zeros(3), np.cumsum(np.array(truth)[: n - 1] * base.dt, axis=0)])
+    reference = MpcReference(r=r, rd=rd, h=h, rho=rho, contact=np.zeros((n, 4), dtype=bool), L_final=L_true[-1])
+    state = MpcState(r=r[0], rd=rd[0], h=h[0], L=np.zeros(3), rho=rho[0])
+    predictions = {}
+    for name in ("cdm", "srbm"):
+        # The falling feet move faster than the 3 m/s swing limit; no terminal pull on L: pure prediction.
+        config = dataclasses.replace(base, swing_step=0.5, w_orientation=0.0, inertia=InertiaModelConfig(model=name))
+        solution = FastMpc(config, kuavo).solve(state, reference, max_iterations=30)
+        assert np.abs(solution.rho - rho).max() < 0.01  # the MPC's feet follow the tuck
+        predictions[name] = solution.L[40, 1]  # after 0.4 s, as the model-level test
+    e_cdm, e_srbm = abs(predictions["cdm"] - L_true[40, 1]), abs(predictions["srbm"] - L_true[40, 1])
+    print(
+        f"\nMPC pitch after 0.40 s: true {L_true[40, 1]:.3f}, CDM {predictions['cdm']:.3f} (error {e_cdm:.3f}), "
+        f"SRBM {predictions['srbm']:.3f} (error {e_srbm:.3f}) rad"
+    )
+    assert abs(predictions["cdm"] - predictions["srbm"]) > 0.05
     assert e_cdm < 0.5 * e_srbm
