@@ -1,5 +1,6 @@
 """The node graph (sim, estimator, hold controller, recorder) as real processes over DDS."""
 
+import contextlib
 import signal
 import time
 
@@ -119,20 +120,27 @@ def test_bad_input_is_rejected_and_the_sim_keeps_running(tmp_path):
         assert reason in log, reason
 
 
-def test_recorder_survives_sigkill_up_to_its_last_flush(tmp_path):
-    """After SIGKILL the MCAP file is readable up to the recorder's last flush (every 1 s)."""
+@contextlib.contextmanager
+def recording_graph(tmp_path, seconds: float):
+    """Sim + hold + recorder running unpaused for ``seconds``; stopped on exit."""
     s = HoldScenario(duration=0.0, estimator=False)
     graph = Graph(hold_graph_nodes(s, tmp_path), quiet=True)
     graph.start()
     try:
         graph.wait_until_up(expectations(s), timeout=60)
         graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
-        graph.spin(4.5)
+        graph.spin(seconds)
+        yield graph
+    finally:
+        graph.stop()
+
+
+def test_recorder_survives_sigkill_up_to_its_last_flush(tmp_path):
+    """After SIGKILL the MCAP file is readable up to the recorder's last flush (every 1 s)."""
+    with recording_graph(tmp_path, 4.5) as graph:
         killed_at = time.time_ns()
         graph.processes["recorder_node"].send_signal(signal.SIGKILL)
         graph.processes["recorder_node"].wait()
-    finally:
-        graph.stop()
     bag = tmp_path / "bag"
     assert not (bag / "metadata.yaml").exists()  # never finalised
     counts = bag_io.counts_mcap(bag, stream=True)
@@ -186,17 +194,9 @@ def test_kuavo_cmd_talks_to_a_running_graph(tmp_path):
 
 def test_sigterm_finalises_the_bag(tmp_path):
     """SIGTERM (as a process supervisor sends it) closes the bag: metadata.yaml is written."""
-    s = HoldScenario(duration=0.0, estimator=False)
-    graph = Graph(hold_graph_nodes(s, tmp_path), quiet=True)
-    graph.start()
-    try:
-        graph.wait_until_up(expectations(s), timeout=60)
-        graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
-        graph.spin(1.5)
+    with recording_graph(tmp_path, 1.5) as graph:
         graph.processes["recorder_node"].send_signal(signal.SIGTERM)
         assert graph.processes["recorder_node"].wait(timeout=20) == 0, "\n".join(graph.output["recorder_node"][-20:])
-    finally:
-        graph.stop()
     bag = tmp_path / "bag"
     assert (bag / "metadata.yaml").is_file()
     assert bag_io.counts_rosbags(bag) == bag_io.counts_mcap(bag)

@@ -191,10 +191,12 @@ class FastMpc:
         x0 = state.vector()
         reference.validate(N)
         started = time.perf_counter()
-        if initial is not None:
-            x_bar, u_bar = initial.x.copy(), initial.u.copy()
-        else:
-            x_bar, u_bar = self.initial_guess(state, reference)
+        # Only the inputs of a warm start matter: the states are rolled out from x_0 below.
+        u_bar = (
+            initial.u.copy()
+            if initial is not None
+            else initial_inputs(reference, self.dynamics.edges, self.dynamics.mass)
+        )
         lb, ub = input_bounds(c, reference.contact)
         u_bar = np.clip(u_bar, lb, ub)
         # Every iterate is a rollout from x_0: the LQ subproblems have no defects and

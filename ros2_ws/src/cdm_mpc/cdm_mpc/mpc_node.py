@@ -139,7 +139,7 @@ class MpcNode(Node):
 
     def _solve_and_publish(self, t: float, state, reference: MpcReference) -> None:
         warm = self.previous is not None and self.previous_plan_id == self.plan_id
-        initial = _shifted(self.previous) if warm else None
+        initial = self.previous.shifted() if warm else None
         try:
             solution = self.mpc.solve(
                 state, reference, initial=initial, max_iterations=self.iterations if warm else self.cold_iterations
@@ -153,7 +153,7 @@ class MpcNode(Node):
             self.reasons.warn("solve", str(exc))
             if self.previous is None:
                 return
-            solution = _shifted(self.previous)
+            solution = self.previous.shifted()
             self.counts["reused"] += 1
         self.previous, self.previous_plan_id = solution, self.plan_id
         self.pub.publish(self._encode(t, solution, reference))
@@ -192,15 +192,6 @@ class MpcNode(Node):
         level = DiagnosticStatus.WARN if self.counts["failed"] else DiagnosticStatus.OK
         message = "running" if math.isfinite(self.last_solve_ms) else "waiting for state"
         self.diag_pub.publish(diagnostic(self, level, message, values))
-
-
-def _shifted(solution: MpcSolution) -> MpcSolution:
-    return MpcSolution(
-        x=np.vstack([solution.x[1:], solution.x[-1:]]),
-        u=np.vstack([solution.u[1:], solution.u[-1:]]),
-        cost=float("nan"),
-        stats={**solution.stats, "shifted": True},
-    )
 
 
 def main(args: list[str] | None = None) -> None:

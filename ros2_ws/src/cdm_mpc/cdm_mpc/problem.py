@@ -184,6 +184,15 @@ class MpcSolution:
     cost: float
     stats: dict
 
+    def shifted(self) -> MpcSolution:
+        """The warm start of the next tick: one knot later, the last knot held."""
+        return MpcSolution(
+            x=np.vstack([self.x[1:], self.x[-1:]]),
+            u=np.vstack([self.u[1:], self.u[-1:]]),
+            cost=float("nan"),
+            stats={**self.stats, "shifted": True},
+        )
+
     @property
     def r(self) -> np.ndarray:
         return self.x[:, SLICE_R]

@@ -5,7 +5,7 @@ import pytest
 
 from cdm_mpc.fast_solver import FastMpc
 from cdm_mpc.ipopt_solver import IpoptMpc
-from cdm_mpc.problem import MpcConfig, MpcInputError, MpcSolution, MpcState
+from cdm_mpc.problem import MpcConfig, MpcInputError, MpcState
 from cdm_mpc.reference import PlanReference
 from cdm_planner.library import TrajectoryLibrary, source_library_dir
 from kuavo_description.model import load_kuavo
@@ -77,10 +77,7 @@ def test_one_real_time_iteration_from_the_shifted_solution_stays_close(solvers, 
     ref_next, _ = window(fast, library, "in_place", 0.31)
     x1 = previous.x[1]
     state_next = MpcState(r=x1[0:3], rd=x1[3:6], h=x1[6:9], L=x1[9:12], rho=x1[12:].reshape(4, 3))
-    shifted = MpcSolution(
-        x=np.vstack([previous.x[1:], previous.x[-1:]]), u=np.vstack([previous.u[1:], previous.u[-1:]]), cost=0, stats={}
-    )
-    rti = fast.solve(state_next, ref_next, initial=shifted, max_iterations=1)
+    rti = fast.solve(state_next, ref_next, initial=previous.shifted(), max_iterations=1)
     converged = fast.solve(state_next, ref_next, max_iterations=30)
     assert rti.cost <= converged.cost * 1.01
 

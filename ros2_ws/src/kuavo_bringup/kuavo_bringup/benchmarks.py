@@ -179,7 +179,7 @@ def bench_mpc(quick: bool) -> list[BenchResult]:
     from cdm_mpc.fast_solver import FastMpc
     from cdm_mpc.inertia_model import InertiaModelConfig
     from cdm_mpc.ipopt_solver import IpoptMpc
-    from cdm_mpc.problem import MpcConfig, MpcSolution, MpcState, input_bounds
+    from cdm_mpc.problem import MpcConfig, MpcState, input_bounds
     from cdm_mpc.qp_baseline import OsqpLq
     from cdm_mpc.reference import PlanReference
     from cdm_planner.library import TrajectoryLibrary
@@ -229,11 +229,7 @@ def bench_mpc(quick: bool) -> list[BenchResult]:
             if previous is None:
                 previous = fast.solve(state(ref), ref, max_iterations=30)
                 continue
-            shifted = MpcSolution(
-                x=np.vstack([previous.x[1:], previous.x[-1:]]), u=np.vstack([previous.u[1:], previous.u[-1:]]),
-                cost=0.0, stats={},
-            )  # fmt: skip
-            previous = fast.solve(state(ref), ref, initial=shifted, max_iterations=1)
+            previous = fast.solve(state(ref), ref, initial=previous.shifted(), max_iterations=1)
             rti.append(previous.stats["wall_time_s"])
         results.append(
             summarise(
