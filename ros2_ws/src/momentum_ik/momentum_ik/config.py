@@ -1,0 +1,139 @@
+"""Typed configuration of the IK, the landing controller and the WBC (ROS-free).
+
+Defaults are the paper's Table II where it gives a value; every other number says where it
+comes from. Loaded from the nodes' ROS parameters or YAML with
+:func:`kuavo_description.typed_config.from_dict` (unknown keys are errors).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kuavo_description.typed_config import ConfigError
+
+JOINT_TYPES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
+
+
+@dataclass(frozen=True)
+class JointTypeValues:
+    """One value per joint type (both legs share it), looked up by joint *name*."""
+
+    hip_yaw: float = 0.0
+    hip_roll: float = 0.0
+    hip_pitch: float = 0.0
+    knee_pitch: float = 0.0
+    ankle_pitch: float = 0.0
+
+    def for_joints(self, joint_names: tuple[str, ...]) -> np.ndarray:
+        """Values in the order of ``joint_names`` (``l_hip_yaw`` → ``hip_yaw``)."""
+        out = []
+        for name in joint_names:
+            kind = name.split("_", 1)[1]
+            if kind not in JOINT_TYPES:
+                raise ConfigError(f"joint {name!r} has no type among {JOINT_TYPES}")
+            out.append(getattr(self, kind))
+        return np.array(out)
+
+
+@dataclass(frozen=True)
+class CmikConfig:
+    """Centroidal-momentum IK, Eq. (18)–(21).
+
+    Attributes:
+        k_rho: foot-point feedback gain of Eq. (20) [1/s] (Table II: 10).
+        k_r: CoM feedback gain of Eq. (21) [1/s] (Table II: 10); applied as m·k_r·Δr so it is
+            a CoM-velocity correction (see :mod:`momentum_ik.cmik`).
+        k_R: torso-orientation feedback gain of Eq. (21) [N·m·s] (Table II: 1).
+        w_linear_momentum: W_cm on the linear-momentum rows [1/(kg·m/s)²].
+        w_angular_momentum: W_cm on the angular-momentum rows [1/(N·m·s)²].
+        w_qdot_base: W_q̇ on the base twist (regularisation).
+        w_qdot_joint: W_q̇ on the joint rates (regularisation).
+        w_posture_joint: W_q of Eq. (18) on the joint angles.
+        w_posture_tilt: W_q of Eq. (18) on the torso roll/pitch.
+        instantaneous_iterations: Gauss–Newton iterations of Eq. (18) per control tick.
+        instantaneous_tolerance: stop Eq. (18) when the constraint residual is below [m].
+    """
+
+    k_rho: float = 10.0
+    k_r: float = 10.0
+    k_R: float = 1.0
+    w_linear_momentum: float = 1.0
+    w_angular_momentum: float = 1.0
+    w_qdot_base: float = 1e-6
+    w_qdot_joint: float = 1e-4
+    w_posture_joint: float = 1e-3
+    w_posture_tilt: float = 1e-3
+    instantaneous_iterations: int = 3
+    instantaneous_tolerance: float = 1e-9
+
+
+@dataclass(frozen=True)
+class LandingGains:
+    """Landing heuristic controller, Eq. (22) (Table II, the same value on x, y, z).
+
+    Attributes:
+        kp_xi: k_p^ξ on the leg vector [-].
+        kd_xi: k_d^ξ on its rate [s].
+        kp_theta: k_p^θ on the landing direction [-].
+        kd_theta: k_d^θ on its rate [s].
+    """
+
+    kp_xi: float = 0.1
+    kd_xi: float = 0.03
+    kp_theta: float = 0.5
+    kd_theta: float = 0.2
+
+
+@dataclass(frozen=True)
+class WbcConfig:
+    """Weighted whole-body QP (Feng et al. style), see :mod:`momentum_ik.wbc`.
+
+    Task accelerations are a_ref + k_p e + k_d ė; weights are the squared-residual weights.
+
+    Attributes:
+        w_torso: weight of the torso pose task (6 rows).
+        w_foot: weight of a swing foot's heel/toe task (5 rows per foot).
+        w_joint: weight of the joint posture task (10 rows), the IK reference.
+        w_force: regularisation of the contact forces [1/N²].
+        kp_torso_position: [1/s²].
+        kd_torso_position: [1/s].
+        kp_torso_orientation: [1/s²].
+        kd_torso_orientation: [1/s].
+        kp_foot: [1/s²].
+        kd_foot: [1/s].
+        kp_joint: [1/s²].
+        kd_joint: [1/s].
+        friction: μ of the 4-edge pyramid (the MPC uses 0.8; the WBC keeps a margin).
+        f_max: normal-force bound per contact point [N] (Table II's f_max, 2000 N).
+        torque_margin: fraction of Table I's peak torque the QP may use.
+        pd_kp: low-gain joint PD added to the QP torque, by joint type [N·m/rad].
+        pd_kd: its damping [N·m·s/rad].
+        damping: joint damping of the safe mode [N·m·s/rad].
+        reference_timeout: a reference older than this switches to the safe mode [s].
+        eps: OSQP absolute and relative tolerance.
+        max_iter: OSQP iteration cap.
+    """
+
+    w_torso: float = 10.0
+    w_foot: float = 10.0
+    w_joint: float = 1.0
+    w_force: float = 1e-6
+    kp_torso_position: float = 100.0
+    kd_torso_position: float = 20.0
+    kp_torso_orientation: float = 200.0
+    kd_torso_orientation: float = 25.0
+    kp_foot: float = 400.0
+    kd_foot: float = 40.0
+    kp_joint: float = 100.0
+    kd_joint: float = 20.0
+    friction: float = 0.7
+    f_max: float = 2000.0
+    torque_margin: float = 1.0
+    pd_kp: JointTypeValues = field(default_factory=lambda: JointTypeValues(20.0, 20.0, 20.0, 20.0, 10.0))
+    pd_kd: JointTypeValues = field(default_factory=lambda: JointTypeValues(1.0, 1.0, 1.0, 1.0, 0.5))
+    damping: float = 2.0
+    reference_timeout: float = 0.02
+    eps: float = 1e-7
+    max_iter: int = 4000

@@ -1,0 +1,95 @@
+"""Landing heuristic controller, Eq. (22) (ROS-free).
+
+In flight the CoM cannot be steered, so the feet are: per contact point i, with the leg
+vector of Eq. (11), ξ = r − ρ, and the landing direction θ = −ξ/‖ξ‖ (the unit vector from
+the CoM to the contact point, the direction Eq. (22)'s last line places the foot along)::
+
+    ξ^des = ξ^mpc + k_p^ξ (ξ^mpc − ξ^est) + k_d^ξ (ξ̇^mpc − ξ̇^est)
+    θ^des = θ^mpc + k_p^θ (θ^mpc − θ^est) + k_d^θ (θ̇^mpc − θ̇^est)          (22)
+    ρ^des = r^est + ‖ξ^des‖ θ^des / ‖θ^des‖
+
+with θ̇ = −(I − θθᵀ) ξ̇ / ‖ξ‖. The paper names θ an Euler-angle vector in Eq. (11)'s text but
+uses it as a direction in Eq. (22); the direction reading is the one that makes ρ^des a
+point. The law does not define ρ̇^des; we feed forward ṙ^est − ξ̇^mpc (the foot moves with
+the CoM plus the planned leg motion), and Eq. (20) corrects the remaining position error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from momentum_ik.config import LandingGains
+
+
+@dataclass(frozen=True)
+class LandingTargets:
+    """ρ^des and ρ̇^des of the four contact points, world frame, (4, 3) each."""
+
+    p_W_contacts: np.ndarray
+    v_W_contacts: np.ndarray
+
+
+def leg_direction(xi: np.ndarray, xi_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """θ = −ξ/‖ξ‖ and θ̇ for rows of leg vectors ξ (…, 3)."""
+    norm = np.linalg.norm(xi, axis=-1, keepdims=True)
+    theta = -xi / norm
+    theta_dot = -(xi_dot - theta * np.sum(theta * xi_dot, axis=-1, keepdims=True)) / norm
+    return theta, theta_dot
+
+
+class LandingController:
+    """Eq. (22) with per-axis gains (Table II: the same value on x, y, z)."""
+
+    def __init__(self, gains: LandingGains | None = None) -> None:
+        g = gains or LandingGains()
+        self.gains = g
+        self.kp_xi = np.full(3, g.kp_xi)
+        self.kd_xi = np.full(3, g.kd_xi)
+        self.kp_theta = np.full(3, g.kp_theta)
+        self.kd_theta = np.full(3, g.kd_theta)
+
+    def targets(
+        self,
+        p_W_com_est: np.ndarray,
+        v_W_com_est: np.ndarray,
+        p_W_contacts_est: np.ndarray,
+        v_W_contacts_est: np.ndarray,
+        p_W_com_mpc: np.ndarray,
+        v_W_com_mpc: np.ndarray,
+        p_W_contacts_mpc: np.ndarray,
+        v_W_contacts_mpc: np.ndarray,
+    ) -> LandingTargets:
+        """ρ^des, ρ̇^des from the estimated and the MPC's CoM and contact points (Eq. 22).
+
+        Shapes: CoM (3,), contact points (4, 3); positions [m], velocities [m/s].
+        """
+        arrays = [
+            np.asarray(a, dtype=float)
+            for a in (
+                p_W_com_est,
+                v_W_com_est,
+                p_W_contacts_est,
+                v_W_contacts_est,
+                p_W_com_mpc,
+                v_W_com_mpc,
+                p_W_contacts_mpc,
+                v_W_contacts_mpc,
+            )
+        ]
+        for a, shape in zip(arrays, [(3,), (3,), (4, 3), (4, 3)] * 2, strict=True):
+            if a.shape != shape or not np.all(np.isfinite(a)):
+                raise ValueError(f"landing input must be finite with shape {shape}, got {a.shape}")
+        r_est, rd_est, rho_est, rhod_est, r_mpc, rd_mpc, rho_mpc, rhod_mpc = arrays
+        xi_est, xid_est = r_est - rho_est, rd_est - rhod_est  # Eq. (11)
+        xi_mpc, xid_mpc = r_mpc - rho_mpc, rd_mpc - rhod_mpc
+        if np.linalg.norm(xi_est, axis=1).min() < 1e-3 or np.linalg.norm(xi_mpc, axis=1).min() < 1e-3:
+            raise ValueError("leg vector shorter than 1 mm: CoM on a contact point")
+        theta_est, thetad_est = leg_direction(xi_est, xid_est)
+        theta_mpc, thetad_mpc = leg_direction(xi_mpc, xid_mpc)
+        xi_des = xi_mpc + self.kp_xi * (xi_mpc - xi_est) + self.kd_xi * (xid_mpc - xid_est)
+        theta_des = theta_mpc + self.kp_theta * (theta_mpc - theta_est) + self.kd_theta * (thetad_mpc - thetad_est)
+        length = np.linalg.norm(xi_des, axis=1, keepdims=True)
+        rho_des = r_est + length * theta_des / np.linalg.norm(theta_des, axis=1, keepdims=True)
+        return LandingTargets(p_W_contacts=rho_des, v_W_contacts=rd_est - xid_mpc)
