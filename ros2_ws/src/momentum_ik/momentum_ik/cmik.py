@@ -47,7 +47,8 @@ from momentum_ik.config import CmikConfig
 from momentum_ik.kinematics import WholeBodyKinematics, independent_point_rows, vee_skew
 
 KKT_REGULARISATION = 1e-10
-"""−εI in the KKT's constraint block: keeps it solvable if a leg passes a singularity."""
+"""−εI in the KKT's constraint block, used only when the exact KKT system is singular (a leg
+through a singularity); it then relaxes the constraints by ε·λ."""
 
 
 class CmikFailed(RuntimeError):
@@ -150,9 +151,16 @@ def _solve_kkt(Q: np.ndarray, g: np.ndarray, C: np.ndarray, d: np.ndarray) -> np
     K[:n, :n] = Q
     K[:n, n:] = C.T
     K[n:, :n] = C
+    rhs = np.concatenate([g, d])
+    try:
+        x = np.linalg.solve(K, rhs)
+        if np.all(np.isfinite(x)):
+            return x[:n]
+    except np.linalg.LinAlgError:
+        pass
     K[n:, n:] = -KKT_REGULARISATION * np.eye(m)
     try:
-        x = np.linalg.solve(K, np.concatenate([g, d]))
+        x = np.linalg.solve(K, rhs)
     except np.linalg.LinAlgError as exc:
         raise CmikFailed(f"singular KKT system: {exc}") from exc
     return x[:n]

@@ -62,7 +62,7 @@ class CmikConfig:
     w_linear_momentum: float = 1.0
     w_angular_momentum: float = 1.0
     w_qdot_base: float = 1e-6
-    w_qdot_joint: float = 1e-4
+    w_qdot_joint: float = 1e-6
     w_posture_joint: float = 1e-3
     w_posture_tilt: float = 1e-3
     instantaneous_iterations: int = 3
@@ -96,7 +96,7 @@ class WbcConfig:
         w_torso: weight of the torso pose task (6 rows).
         w_foot: weight of a swing foot's heel/toe task (5 rows per foot).
         w_joint: weight of the joint posture task (10 rows), the IK reference.
-        w_force: regularisation of the contact forces [1/N²].
+        w_force: regularisation of the contact forces around the previous tick's [1/N²].
         kp_torso_position: [1/s²].
         kd_torso_position: [1/s].
         kp_torso_orientation: [1/s²].
@@ -112,8 +112,8 @@ class WbcConfig:
         pd_kd: its damping [N·m·s/rad].
         damping: joint damping of the safe mode [N·m·s/rad].
         reference_timeout: a reference older than this switches to the safe mode [s].
-        eps: OSQP absolute and relative tolerance.
-        max_iter: OSQP iteration cap.
+        eps: ProxQP absolute tolerance (primal and dual residuals).
+        max_iter: ProxQP iteration cap.
     """
 
     w_torso: float = 10.0
@@ -135,5 +135,5 @@ class WbcConfig:
     pd_kd: JointTypeValues = field(default_factory=lambda: JointTypeValues(1.0, 1.0, 1.0, 1.0, 0.5))
     damping: float = 2.0
     reference_timeout: float = 0.02
-    eps: float = 1e-7
-    max_iter: int = 4000
+    eps: float = 1e-9
+    max_iter: int = 1000

@@ -5,7 +5,7 @@ generalised acceleration and the world-frame forces at the four heel/toe points;
 torques are eliminated through the actuated rows of Eq. (1) and recovered afterwards::
 
     min_x  w_torso ‖q̈_base − a_torso‖² + w_joint ‖q̈_joints − a_joints‖²
-           + Σ_swing feet w_foot ‖P (J q̈ + J̇ q̇) − P a_foot‖² + w_force ‖f‖²
+           + Σ_swing feet w_foot ‖P (J q̈ + J̇ q̇) − P a_foot‖² + w_force ‖f − f_previous‖²
     s.t.   M_b q̈ + b_b = J_bᵀ f                       floating-base rows of Eq. (1)
            P (J q̈ + J̇ q̇) = 0                          stance feet (heel and toe)
            −τ_max ≤ M_a q̈ + b_a − J_aᵀ f ≤ τ_max       actuated rows, Table I limits
@@ -23,20 +23,19 @@ floating-base wrench. The constraint is therefore imposed exactly by the dynamic
 rather than added as linearly dependent rows; the tests check ḣ_G = 0 with Pinocchio's
 ``computeCentroidalMomentumTimeVariation``.
 
-The QP keeps one sparsity pattern (dense blocks; swing rows relaxed to ±∞) so OSQP is set
-up once and warm-started every tick. The commanded torque is the QP's τ plus a low-gain
+Each contact mode (both feet, one, none) has its own dense QP, with variables for the
+stance points' forces only; ProxQP (proxsuite, dense backend) sets it up once and
+warm-starts it from its previous solution every tick. The commanded torque is the QP's τ plus a low-gain
 joint PD around the IK reference (gains by joint type), clipped to Table I's limits.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
-import osqp
 import pinocchio as pin
-from scipy import sparse
+import proxsuite
 
 from kuavo_description.model import KuavoModel
 from momentum_ik.config import WbcConfig
@@ -47,7 +46,7 @@ INF = np.inf
 
 
 class WbcFailed(RuntimeError):
-    """The QP did not solve; ``status`` is OSQP's status text."""
+    """The QP did not solve; ``status`` is ProxQP's status (e.g. ``PROXQP_PRIMAL_INFEASIBLE``)."""
 
     def __init__(self, status: str, message: str = "") -> None:
         super().__init__(message or f"WBC QP not solved: {status}")
@@ -81,8 +80,8 @@ class WbcOutput:
         tau_qp: the QP's torques before the PD term, same order (10,).
         qdd: the QP's generalised acceleration (16,).
         f_W: contact forces (4, 3) [N].
-        solve_time: OSQP's solve time [s].
-        iterations: OSQP iterations.
+        solve_time: ProxQP's solve time [s].
+        iterations: ProxQP iterations.
     """
 
     tau: np.ndarray
@@ -98,8 +97,58 @@ def _rotation_error_W(R_WB: np.ndarray, R_WB_ref: np.ndarray) -> np.ndarray:
     return pin.log3(R_WB_ref @ R_WB.T)
 
 
+class _ModeQp:
+    """The dense QP of one contact mode (which feet stand), set up once and warm-started."""
+
+    def __init__(self, nv: int, feet: tuple[bool, bool], n_tau: int, config: WbcConfig) -> None:
+        self.feet = feet
+        self.points = [i for f, pts in enumerate(FEET) if feet[f] for i in pts]
+        self.n_f = 3 * len(self.points)
+        self.n = nv + self.n_f
+        self.n_eq = 6 + ROWS_PER_FOOT * sum(feet)
+        self.n_in = n_tau + 5 * len(self.points)  # torques; 4 pyramid edges + f_z ≤ f_max per point
+        self.qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
+        self.qp.settings.eps_abs = config.eps
+        self.qp.settings.eps_rel = 0.0
+        self.qp.settings.max_iter = config.max_iter
+        # ProxQP's default 1e-4 certificate threshold declared feasible QPs with large task
+        # terms (‖g‖ ~ 1e4) infeasible; HiGHS confirmed them feasible.
+        self.qp.settings.eps_primal_inf = 1e-8
+        self.qp.settings.eps_dual_inf = 1e-8
+        # The previous primal-dual solution with the penalties reset: WARM_START_WITH_PREVIOUS_RESULT
+        # (penalties kept too) misreported feasible QPs as infeasible after large changes.
+        self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
+        self.initialised = False
+        self.retries = 0
+        self.f_previous: np.ndarray | None = None
+        # Constant friction rows: ±f_x − μ f_z ≤ 0, ±f_y − μ f_z ≤ 0, 0 ≤ f_z ≤ f_max.
+        mu = config.friction
+        self.cone = np.zeros((5 * len(self.points), self.n))
+        for k in range(len(self.points)):
+            fx, fy, fz = nv + 3 * k, nv + 3 * k + 1, nv + 3 * k + 2
+            rows = self.cone[5 * k : 5 * k + 5]
+            rows[0, fx], rows[1, fx], rows[2, fy], rows[3, fy] = 1.0, -1.0, 1.0, -1.0
+            rows[0:4, fz] = -mu
+            rows[4, fz] = 1.0
+        self.cone_lower = np.tile([-INF, -INF, -INF, -INF, 0.0], len(self.points))
+        self.cone_upper = np.tile([0.0, 0.0, 0.0, 0.0, config.f_max], len(self.points))
+
+    def solve(self, H, g, A, b, C, lower, upper):
+        """Solve from the previous solution; if that fails, once more from scratch."""
+        if self.initialised:
+            self.qp.update(H, g, A, b, C, lower, upper, update_preconditioner=True)
+            self.qp.solve()
+            if self.qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+                return self.qp.results
+            self.retries += 1
+        self.qp.init(H, g, A, b, C, lower, upper)
+        self.initialised = True
+        self.qp.solve()
+        return self.qp.results
+
+
 class WholeBodyController:
-    """The QP and its warm-started OSQP instance; :meth:`solve` runs one tick."""
+    """The QP of each contact mode and its solver; :meth:`solve` runs one tick."""
 
     def __init__(self, kuavo: KuavoModel, config: WbcConfig | None = None) -> None:
         self.config = c = config or WbcConfig()
@@ -107,58 +156,13 @@ class WholeBodyController:
         self.model = kuavo.pin_model
         self.kin = WholeBodyKinematics(kuavo)
         self.ref_kin = WholeBodyKinematics(kuavo)
-        nv = self.model.nv
-        self.nv, self.nx = nv, nv + 3 * NC
+        self.nv = self.model.nv
         self.actuated = np.asarray(kuavo.pin_v_index)  # v indices in joint_names order
         self.tau_max = kuavo.torque_limits * c.torque_margin
         self.pd_kp = c.pd_kp.for_joints(kuavo.joint_names)
         self.pd_kd = c.pd_kd.for_joints(kuavo.joint_names)
-        # Constraint rows: dynamics (6), stance feet (10), torques (10), friction (16), force box (12).
-        self.rows = {"dyn": 6, "contact": 2 * ROWS_PER_FOOT, "tau": len(self.actuated), "cone": 4 * NC, "box": 3 * NC}
-        self.m = sum(self.rows.values())
-        self._offsets = dict(zip(self.rows, np.cumsum([0, *self.rows.values()])[:-1].tolist(), strict=True))
-        self.A = np.zeros((self.m, self.nx))
-        self.lower = np.zeros(self.m)
-        self.upper = np.zeros(self.m)
-        self._fill_constant_rows()
-        self._triu = np.triu_indices(self.nx)
-        order = np.lexsort((self._triu[0], self._triu[1]))  # CSC order: by column, then row
-        self._P_rows, self._P_cols = self._triu[0][order], self._triu[1][order]
-        self.solver: osqp.OSQP | None = None
-
-    # -- structure -----------------------------------------------------------------
-    def _fill_constant_rows(self) -> None:
-        mu, nv = self.config.friction, self.nv
-        o = self._offsets["cone"]
-        for i in range(NC):
-            fx, fy, fz = nv + 3 * i, nv + 3 * i + 1, nv + 3 * i + 2
-            for k, (col, sign) in enumerate(((fx, 1.0), (fx, -1.0), (fy, 1.0), (fy, -1.0))):
-                self.A[o + 4 * i + k, col] = sign
-                self.A[o + 4 * i + k, fz] = -mu
-        o = self._offsets["box"]
-        self.A[o : o + 3 * NC, nv:] = np.eye(3 * NC)
-
-    def _setup(self, P: np.ndarray, g: np.ndarray) -> None:
-        c = self.config
-        # Every upper-triangular entry structurally present, so the pattern never changes.
-        indptr = np.concatenate([[0], np.cumsum(np.arange(1, self.nx + 1))])
-        P_pattern = sparse.csc_matrix((P[self._P_rows, self._P_cols], self._P_rows, indptr), (self.nx,) * 2)
-        A_pattern = sparse.csc_matrix(np.ones_like(self.A))
-        A_pattern.data[:] = self.A.ravel(order="F")
-        self.solver = osqp.OSQP()
-        self.solver.setup(
-            P_pattern,
-            g,
-            A_pattern,
-            self.lower,
-            self.upper,
-            verbose=False,
-            eps_abs=c.eps,
-            eps_rel=c.eps,
-            max_iter=c.max_iter,
-            polishing=True,
-            warm_starting=True,
-        )
+        self._modes: dict[tuple[bool, bool], _ModeQp] = {}
+        self.weight = kuavo.total_mass * 9.81
 
     # -- one tick ----------------------------------------------------------------------
     def task_accelerations(self, q: np.ndarray, v: np.ndarray, ref: WbcReference) -> dict[str, np.ndarray]:
@@ -188,77 +192,82 @@ class WholeBodyController:
         """Joint torques for the measured state (q, v) tracking ``ref``; raises :class:`WbcFailed`."""
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         self._validate(q, v, ref)
-        c, model, kin, nv = self.config, self.model, self.kin, self.nv
-        stance = np.asarray(ref.stance, dtype=bool).copy()
-        foot_stance = [bool(stance[h] or stance[t]) for h, t in FEET]
-        for f, (h, t) in enumerate(FEET):
-            stance[[h, t]] = foot_stance[f]
+        c, model, kin, nv, act = self.config, self.model, self.kin, self.nv, self.actuated
+        stance = np.asarray(ref.stance, dtype=bool)
+        feet = tuple(bool(stance[h] or stance[t]) for h, t in FEET)
+        mode = self._modes.get(feet)
+        if mode is None:
+            mode = self._modes[feet] = _ModeQp(nv, feet, len(act), c)
 
         kin.update(q)
         self.ref_kin.update(ref.q)
-        data = kin.data
-        M = pin.crba(model, data, q)
+        M = pin.crba(model, kin.data, q)
         M = np.triu(M) + np.triu(M, 1).T
-        b = pin.nonLinearEffects(model, data, q, v)
-        J = kin.J_W_contacts
+        b = pin.nonLinearEffects(model, kin.data, q, v)
         drift = kin.contact_drift(q, v).reshape(12)
         Psel = independent_point_rows(kin.p_W_contacts)
+        PJ, Pdrift = Psel @ kin.J_W_contacts, Psel @ drift
         tasks = self.task_accelerations(q, v, ref)
+        # Stance points' Jacobian columns of Jᵀ f.
+        point_rows = np.concatenate([np.arange(3 * i, 3 * i + 3) for i in mode.points]) if mode.points else []
+        Jc = kin.J_W_contacts[point_rows]  # (n_f, nv)
 
-        # Constraints.
-        A, lo, up, o = self.A, self.lower, self.upper, self._offsets
-        A[0:6, :nv], A[0:6, nv:], lo[0:6], up[0:6] = M[:6], -J[:, :6].T, -b[:6], -b[:6]
-        r0 = o["contact"]
-        A[r0 : r0 + 10, :nv] = Psel @ J
-        rhs = -Psel @ drift
+        # Equalities: floating-base rows of Eq. (1); stance feet's independent heel/toe rows.
+        n = mode.n
+        A = np.zeros((mode.n_eq, n))
+        beq = np.zeros(mode.n_eq)
+        A[:6, :nv], A[:6, nv:], beq[:6] = M[:6], -Jc[:, :6].T, -b[:6]
+        row = 6
         for f in range(2):
-            rows = slice(r0 + ROWS_PER_FOOT * f, r0 + ROWS_PER_FOOT * (f + 1))
-            lo[rows], up[rows] = (rhs[rows.start - r0 : rows.stop - r0],) * 2 if foot_stance[f] else (-INF, INF)
-        r0, act = o["tau"], self.actuated
-        A[r0 : r0 + len(act), :nv], A[r0 : r0 + len(act), nv:] = M[act], -J[:, act].T
-        lo[r0 : r0 + len(act)], up[r0 : r0 + len(act)] = -self.tau_max - b[act], self.tau_max - b[act]
-        r0 = o["cone"]
-        lo[r0 : r0 + 4 * NC], up[r0 : r0 + 4 * NC] = -INF, 0.0
-        r0 = o["box"]
-        for i in range(NC):
-            on = stance[i]
-            lo[r0 + 3 * i : r0 + 3 * i + 3] = (-c.f_max, -c.f_max, 0.0) if on else 0.0
-            up[r0 + 3 * i : r0 + 3 * i + 3] = c.f_max if on else 0.0
+            if feet[f]:
+                rows = slice(ROWS_PER_FOOT * f, ROWS_PER_FOOT * (f + 1))
+                A[row : row + ROWS_PER_FOOT, :nv] = PJ[rows]
+                beq[row : row + ROWS_PER_FOOT] = -Pdrift[rows]
+                row += ROWS_PER_FOOT
+        # Inequalities: Table I torques through the actuated rows; friction pyramids.
+        C = np.zeros((mode.n_in, n))
+        lower, upper = np.empty(mode.n_in), np.empty(mode.n_in)
+        nt = len(act)
+        C[:nt, :nv], C[:nt, nv:] = M[act], -Jc[:, act].T
+        lower[:nt], upper[:nt] = -self.tau_max - b[act], self.tau_max - b[act]
+        C[nt:], lower[nt:], upper[nt:] = mode.cone, mode.cone_lower, mode.cone_upper
 
-        # Cost ½ xᵀ P x + gᵀ x from the weighted tasks.
-        P = np.zeros((self.nx, self.nx))
-        g = np.zeros(self.nx)
-        P[range(6), range(6)] = c.w_torso
+        # Cost ½ xᵀ H x + gᵀ x of the weighted tasks.
+        H = np.zeros((n, n))
+        g = np.zeros(n)
+        H[range(6), range(6)] = c.w_torso
         g[:6] = -c.w_torso * tasks["torso"]
-        P[range(6, nv), range(6, nv)] = c.w_joint
+        H[range(6, nv), range(6, nv)] = c.w_joint
         g[6:nv] = -c.w_joint * tasks["joints"]
-        P[range(nv, self.nx), range(nv, self.nx)] = c.w_force
-        for f, (h, t) in enumerate(FEET):
-            if foot_stance[f]:
-                continue
-            rows = slice(ROWS_PER_FOOT * f, ROWS_PER_FOOT * (f + 1))
-            Jf = Psel[rows] @ J
-            err = Psel[rows] @ (tasks["feet"].reshape(12) - drift)
-            P[:nv, :nv] += c.w_foot * Jf.T @ Jf
-            g[:nv] -= c.w_foot * Jf.T @ err
+        # Force regularisation around the previous tick's forces (first tick: the static share
+        # m g per stance point): it fixes the distribution the tasks leave free and, unlike a
+        # pull toward zero or any fixed split, biases no steady state.
+        H[range(nv, n), range(nv, n)] = c.w_force
+        if mode.points:
+            if mode.f_previous is None:
+                mode.f_previous = np.tile([0.0, 0.0, self.weight / len(mode.points)], len(mode.points))
+            g[nv:] = -c.w_force * mode.f_previous
+        for f in range(2):
+            if not feet[f]:
+                rows = slice(ROWS_PER_FOOT * f, ROWS_PER_FOOT * (f + 1))
+                err = (Psel @ tasks["feet"].reshape(12))[rows] - Pdrift[rows]
+                H[:nv, :nv] += c.w_foot * PJ[rows].T @ PJ[rows]
+                g[:nv] -= c.w_foot * PJ[rows].T @ err
 
-        if self.solver is None:
-            self._setup(P, g)
-        else:
-            self.solver.update(Px=P[self._P_rows, self._P_cols], Ax=A.ravel(order="F"), q=g, l=lo, u=up)
-        started = time.perf_counter()
-        result = self.solver.solve()
-        elapsed = time.perf_counter() - started
-        status = result.info.status
-        if status != "solved" or result.x is None or not np.all(np.isfinite(result.x)):
-            raise WbcFailed(str(status))
-        x = np.asarray(result.x)
-        qdd, f = x[:nv], x[nv:]
-        tau_pin = M[act] @ qdd + b[act] - J[:, act].T @ f
+        results = mode.solve(H, g, A, beq, C, lower, upper)
+        status = results.info.status
+        x = np.asarray(results.x)
+        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
+            raise WbcFailed(str(status).rsplit(".", 1)[-1])
+        qdd = x[:nv]
+        mode.f_previous = x[nv:].copy()
+        f_W = np.zeros((NC, 3))
+        f_W[mode.points] = x[nv:].reshape(-1, 3)
+        tau_pin = M[act] @ qdd + b[act] - Jc[:, act].T @ x[nv:]
         tau_qp = np.clip(tau_pin, -self.tau_max, self.tau_max)
         pd = self.pd_kp * pin.difference(model, q, ref.q)[act] + self.pd_kd * (ref.v[act] - v[act])
         tau = np.clip(tau_qp + pd, -self.tau_max, self.tau_max)
-        return WbcOutput(tau, tau_qp, qdd, f.reshape(NC, 3), elapsed, int(result.info.iter))
+        return WbcOutput(tau, tau_qp, qdd, f_W, results.info.solve_time * 1e-6, int(results.info.iter))
 
     def damping_torques(self, v: np.ndarray) -> np.ndarray:
         """The safe mode: τ = −d q̇ on every joint (order of ``kuavo.joint_names``), clipped."""

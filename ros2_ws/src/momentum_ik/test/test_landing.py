@@ -1,0 +1,76 @@
+"""Landing heuristic, Eq. (22), on hand-computed cases."""
+
+import numpy as np
+import pytest
+
+from momentum_ik.config import LandingGains
+from momentum_ik.landing import LandingController, leg_direction
+
+ZERO3, ZERO43 = np.zeros(3), np.zeros((4, 3))
+
+
+def points(p):
+    return np.tile(np.asarray(p, dtype=float), (4, 1))
+
+
+def test_on_plan_the_law_returns_the_plan():
+    law = LandingController()
+    r = np.array([0.1, 0.0, 0.9])
+    rho = np.array([[0.0, 0.1, 0.3], [0.15, 0.1, 0.3], [0.0, -0.1, 0.3], [0.15, -0.1, 0.3]])
+    rhod = np.full((4, 3), 0.2)
+    out = law.targets(r, np.array([0.5, 0.0, -1.0]), rho, rhod, r, np.array([0.5, 0.0, -1.0]), rho, rhod)
+    np.testing.assert_allclose(out.p_W_contacts, rho, atol=1e-12)
+    np.testing.assert_allclose(out.v_W_contacts, rhod, atol=1e-12)  # ṙ^est − ξ̇^mpc = ρ̇^mpc here
+
+
+def test_position_feedback_by_hand():
+    """r^est = r^mpc = (0, 0, 1); ρ^est = (0, 0, 0.4); ρ^mpc = (0.1, 0, 0.4); at rest.
+
+    ξ^est = (0, 0, 0.6), ξ^mpc = (−0.1, 0, 0.6)
+    ξ^des = ξ^mpc + 0.1 (ξ^mpc − ξ^est) = (−0.11, 0, 0.6),  ‖ξ^des‖ = 0.61
+    θ^mpc = (0.1, 0, −0.6)/√0.37 = (0.164399, 0, −0.986394),  θ^est = (0, 0, −1)
+    θ^des = θ^mpc + 0.5 (θ^mpc − θ^est) = (0.246598, 0, −0.979591),  ‖θ^des‖ = 1.010153
+    ρ^des = r + 0.61 θ^des/‖θ^des‖ = (0.148914, 0, 0.408456)
+    """
+    law = LandingController(LandingGains(kp_xi=0.1, kd_xi=0.03, kp_theta=0.5, kd_theta=0.2))
+    r = np.array([0.0, 0.0, 1.0])
+    out = law.targets(r, ZERO3, points([0, 0, 0.4]), ZERO43, r, ZERO3, points([0.1, 0, 0.4]), ZERO43)
+    np.testing.assert_allclose(out.p_W_contacts, points([0.148914, 0.0, 0.408456]), atol=2e-6)
+    np.testing.assert_allclose(out.v_W_contacts, ZERO43, atol=1e-12)
+
+
+def test_velocity_feedback_by_hand():
+    """Same geometry, on plan (ρ^est = ρ^mpc = (0, 0, 0.4)), but the CoM estimate moves: ṙ^est = (0.2, 0, 0).
+
+    ξ = (0, 0, 0.6), ξ̇^est = (0.2, 0, 0), ξ̇^mpc = 0
+    ξ^des = ξ + 0.03 (0 − ξ̇^est) = (−0.006, 0, 0.6),  ‖ξ^des‖ = 0.600030
+    θ = (0, 0, −1), θ̇^est = −(I − θθᵀ) ξ̇^est/0.6 = (−1/3, 0, 0), θ̇^mpc = 0
+    θ^des = θ + 0.2 (0 − θ̇^est) = (0.066667, 0, −1),  ‖θ^des‖ = 1.002220
+    ρ^des = r + 0.600030 θ^des/‖θ^des‖ = (0.039913, 0, 0.401299)
+    ρ̇^des = ṙ^est − ξ̇^mpc = (0.2, 0, 0)
+    """
+    law = LandingController()
+    r = np.array([0.0, 0.0, 1.0])
+    out = law.targets(r, np.array([0.2, 0, 0]), points([0, 0, 0.4]), ZERO43, r, ZERO3, points([0, 0, 0.4]), ZERO43)
+    np.testing.assert_allclose(out.p_W_contacts, points([0.039913, 0.0, 0.401299]), atol=2e-6)
+    np.testing.assert_allclose(out.v_W_contacts, points([0.2, 0.0, 0.0]), atol=1e-12)
+
+
+def test_direction_rate_matches_finite_differences():
+    rng = np.random.default_rng(0)
+    xi, xid = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+    eps = 1e-7
+    _, rate = leg_direction(xi, xid)
+    numeric = (leg_direction(xi + eps * xid, xid)[0] - leg_direction(xi - eps * xid, xid)[0]) / (2 * eps)
+    np.testing.assert_allclose(rate, numeric, atol=1e-7)
+
+
+def test_bad_inputs_are_rejected():
+    law = LandingController()
+    r = np.array([0.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="finite"):
+        law.targets(np.array([np.nan, 0, 1]), ZERO3, points([0, 0, 0.4]), ZERO43, r, ZERO3, points([0, 0, 0.4]), ZERO43)
+    with pytest.raises(ValueError, match="shape"):
+        law.targets(r, ZERO3, np.zeros((2, 3)), ZERO43, r, ZERO3, points([0, 0, 0.4]), ZERO43)
+    with pytest.raises(ValueError, match="shorter"):
+        law.targets(r, ZERO3, points(r), ZERO43, r, ZERO3, points([0, 0, 0.4]), ZERO43)

@@ -1,0 +1,120 @@
+"""Whole-body QP: gravity compensation, momentum conservation in flight, limits, failures, bad inputs."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from kuavo_description.model import load_kuavo
+from momentum_ik.config import WbcConfig
+from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController
+
+STANCE = np.ones(4, dtype=bool)
+FLIGHT = np.zeros(4, dtype=bool)
+
+
+@pytest.fixture(scope="module")
+def kuavo():
+    return load_kuavo()
+
+
+def contact_jacobian(kuavo, q):
+    model = kuavo.pin_model
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    return np.vstack([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in kuavo.contact_frame_ids])
+
+
+def test_standing_torques_are_gravity_compensation_with_the_feet_sharing_the_weight(kuavo):
+    wbc = WholeBodyController(kuavo)
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    ref = WbcReference(q, v, np.zeros(16), STANCE)
+    for _ in range(20):  # the force regularisation follows the previous tick's forces
+        out = wbc.solve(q, v, ref)
+    g = pin.computeGeneralizedGravity(kuavo.pin_model, kuavo.pin_model.createData(), q)
+    J = contact_jacobian(kuavo, q)
+    residual = g - J.T @ out.f_W.reshape(12)
+    weight = kuavo.total_mass * 9.81
+    np.testing.assert_allclose(out.qdd, 0.0, atol=1e-6)
+    np.testing.assert_allclose(residual[:6], 0.0, atol=1e-5 * weight)  # the feet carry the whole body
+    np.testing.assert_allclose(out.tau_qp, residual[kuavo.pin_v_index], atol=1e-6)  # τ = S(g − Jᵀf)
+    np.testing.assert_allclose(out.f_W[:, 2].sum(), weight, rtol=1e-5)
+    left, right = out.f_W[:2, 2].sum(), out.f_W[2:, 2].sum()
+    assert abs(left - right) < 1e-3 * weight  # symmetric posture: half each
+    np.testing.assert_allclose(out.tau, out.tau_qp, atol=1e-12)  # the PD adds nothing on reference
+
+
+def random_state(kuavo, rng):
+    dq = np.zeros(16)
+    dq[3:6] = rng.normal(0.0, 0.05, 3)
+    dq[6:] = rng.normal(0.0, 0.2, 10)
+    q = pin.integrate(kuavo.pin_model, kuavo.q_nominal, dq)
+    q[2] += 0.1
+    return q, rng.normal(0.0, 0.5, 16)
+
+
+def test_flight_accelerations_conserve_centroidal_angular_momentum(kuavo):
+    wbc = WholeBodyController(kuavo)
+    rng = np.random.default_rng(0)
+    data = kuavo.pin_model.createData()
+    for _ in range(10):
+        q, v = random_state(kuavo, rng)
+        q_ref, _ = random_state(kuavo, rng)
+        out = wbc.solve(q, v, WbcReference(q_ref, rng.normal(0.0, 0.5, 16), rng.normal(0.0, 2.0, 16), FLIGHT))
+        np.testing.assert_allclose(out.f_W, 0.0, atol=1e-9)
+        dh = pin.computeCentroidalMomentumTimeVariation(kuavo.pin_model, data, q, v, out.qdd)
+        np.testing.assert_allclose(dh.angular, 0.0, atol=1e-5)  # ḣ_G = 0
+        np.testing.assert_allclose(dh.linear, [0.0, 0.0, -kuavo.total_mass * 9.81], atol=1e-4)  # ṗ_G = m g
+
+
+def test_torque_limits_are_never_exceeded(kuavo):
+    wbc = WholeBodyController(kuavo)
+    rng = np.random.default_rng(1)
+    limits = kuavo.torque_limits
+    saturated = 0
+    for stance in (STANCE, FLIGHT):
+        for _ in range(10):
+            q, v = kuavo.q_nominal.copy(), rng.normal(0.0, 0.3, 16)
+            q_ref, _ = random_state(kuavo, rng)  # far from the state: large demanded accelerations
+            out = wbc.solve(q, v, WbcReference(q_ref, np.zeros(16), rng.normal(0.0, 500.0, 16), stance))
+            assert np.all(np.abs(out.tau_qp) <= limits + 1e-9)
+            assert np.all(np.abs(out.tau) <= limits + 1e-9)
+            saturated += int(np.any(np.abs(out.tau_qp) > 0.99 * limits))
+    assert saturated > 0  # the test does push the QP onto its torque bounds
+
+
+def test_stance_forces_stay_in_the_friction_pyramid(kuavo):
+    config = WbcConfig()
+    wbc = WholeBodyController(kuavo, config)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q, v = kuavo.q_nominal.copy(), rng.normal(0.0, 0.2, 16)
+        ref = WbcReference(kuavo.q_nominal, np.zeros(16), rng.normal(0.0, 5.0, 16), STANCE)
+        f = wbc.solve(q, v, ref).f_W
+        assert np.all(f[:, 2] >= -1e-6)
+        assert np.all(np.abs(f[:, :2]) <= config.friction * f[:, 2:3] + 1e-5)
+
+
+def test_an_infeasible_qp_is_a_typed_failure_and_damping_is_the_safe_mode(kuavo):
+    # Without contact forces (f_max = 0) and with 1 % of the peak torque, the feet cannot stay put.
+    wbc = WholeBodyController(kuavo, WbcConfig(torque_margin=0.01, f_max=0.0))
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    with pytest.raises(WbcFailed) as failure:
+        wbc.solve(q, v, WbcReference(q, v, np.zeros(16), STANCE))
+    assert failure.value.status in ("PROXQP_PRIMAL_INFEASIBLE", "PROXQP_MAX_ITER_REACHED")
+    safe = WholeBodyController(kuavo)
+    np.testing.assert_allclose(safe.damping_torques(np.full(16, 1.0)), -safe.config.damping * np.ones(10))
+
+
+def test_bad_inputs_are_rejected(kuavo):
+    wbc = WholeBodyController(kuavo)
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    ref = WbcReference(q, v, np.zeros(16), STANCE)
+    with pytest.raises(ValueError, match="q has non-finite"):
+        wbc.solve(np.full(17, np.nan), v, ref)
+    with pytest.raises(ValueError, match="shape"):
+        wbc.solve(q, np.zeros(10), ref)
+    with pytest.raises(ValueError, match="reference a"):
+        wbc.solve(q, v, WbcReference(q, v, np.full(16, np.inf), STANCE))
+    out = wbc.solve(q, v, ref)  # still works afterwards
+    assert np.all(np.isfinite(out.tau))
