@@ -11,6 +11,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <!-- Python dependencies (numpy, scipy, pin, mujoco, casadi, osqp, ...) are pinned
        once for the workspace in requirements.lock at the repository root. -->
 

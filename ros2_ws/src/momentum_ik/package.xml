@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>kuavo_description</exec_depend>
   <exec_depend>cdm_mpc</exec_depend>
+  <exec_depend>cdm_planner</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

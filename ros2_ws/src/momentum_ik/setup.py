@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "momentum_ik"
@@ -9,6 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -17,5 +20,10 @@ setup(
     description="Centroidal-momentum IK (Eq. 18-21), landing heuristic (Eq. 22) and whole-body controller.",
     license="BSD-3-Clause",
     tests_require=["pytest"],
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "ik_node = momentum_ik.ik_node:main",
+            "wbc_node = momentum_ik.wbc_node:main",
+        ]
+    },
 )

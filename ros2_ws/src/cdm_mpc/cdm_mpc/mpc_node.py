@@ -33,6 +33,7 @@ from cdm_mpc.state_adapter import StateAdapter
 from cdm_planner import reference_codec
 from kuavo_description.model import load_kuavo
 from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
+from kuavo_description.state_codec import configuration
 
 MAX_PENDING = 200
 
@@ -97,7 +98,7 @@ class MpcNode(Node):
             self.reasons.warn("/odom", f"no /joint_states with the stamp t={t:.3f} s")
             return
         try:
-            q, v = self._configuration(msg, joints)
+            q, v = configuration(self.kuavo, msg, joints)
             state = self.adapter.state(q, v)
             reference = self._reference(t, state)
         except (MpcInputError, ValueError) as exc:
@@ -105,21 +106,6 @@ class MpcNode(Node):
             self.reasons.warn("state", str(exc))
             return
         self._solve_and_publish(t, state, reference)
-
-    def _configuration(self, odom: Odometry, joints: JointState) -> tuple[np.ndarray, np.ndarray]:
-        index = {n: i for i, n in enumerate(joints.name)}
-        missing = [n for n in self.names if n not in index]
-        if missing or len(joints.position) != len(joints.name) or len(joints.velocity) != len(joints.name):
-            raise MpcInputError(f"joint states lack {missing} or have inconsistent lengths")
-        p, o = odom.pose.pose.position, odom.pose.pose.orientation
-        lin, ang = odom.twist.twist.linear, odom.twist.twist.angular
-        q = np.zeros(self.kuavo.pin_model.nq)
-        v = np.zeros(self.kuavo.pin_model.nv)
-        q[0:7] = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
-        v[0:6] = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
-        q[self.kuavo.pin_q_index] = [joints.position[index[n]] for n in self.names]
-        v[self.kuavo.pin_v_index] = [joints.velocity[index[n]] for n in self.names]
-        return q, v
 
     def _reference(self, t: float, state) -> MpcReference:
         if self.plan is not None:

@@ -1,9 +1,11 @@
 """Scenarios run as the real node graph (separate processes, DDS), recorded to a bag.
 
-Today's scenario is ``hold``: sim + estimator + the joint-PD hold controller +
-recorder. The sim starts paused; the runner unpauses it once every subscription
-is matched, so the bag holds every message the sim published, and stops the
-graph when the sim has run its ``duration``.
+The ``hold`` scenario: sim + estimator + a standing controller + recorder, where the
+controller is the joint-PD hold law (``controller="hold"``) or the paper's IK and WBC nodes
+(``controller="wbc"``: ik_node + wbc_node, no MPC: the IK holds the standing posture).
+The sim starts paused; the runner unpauses it once every subscription is matched, so the
+bag holds every message the sim published, and stops the graph when the sim has run its
+``duration``.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ class HoldScenario:
     disturbance: DisturbanceSpec | None = None
     record: bool = True
     estimator: bool = True
+    controller: str = "hold"  # "hold" (joint PD) or "wbc" (ik_node + wbc_node; needs the estimator)
     sim_overrides: dict = field(default_factory=dict)
 
 
@@ -83,7 +86,19 @@ def hold_graph_nodes(s: HoldScenario, out: Path) -> list[NodeSpec]:
             **s.sim_overrides,
         },
     )
-    nodes = [sim, NodeSpec("hold_controller_node", "kuavo_sim_bridge", "hold_controller_node")]
+    if s.controller == "hold":
+        nodes = [sim, NodeSpec("hold_controller_node", "kuavo_sim_bridge", "hold_controller_node")]
+    elif s.controller == "wbc":
+        if not s.estimator:
+            raise ValueError("the wbc controller needs the estimator (/odom)")
+        lockstep = s.mode == "lockstep"
+        nodes = [
+            sim,
+            NodeSpec("ik_node", "momentum_ik", "ik_node", overrides={"control_period": 1.0 / s.control_rate_hz}),
+            NodeSpec("wbc_node", "momentum_ik", "wbc_node", overrides={"lockstep": lockstep}),
+        ]
+    else:
+        raise ValueError(f"controller must be 'hold' or 'wbc', got {s.controller!r}")
     if s.estimator:
         nodes.append(NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node"))
     if s.record:
@@ -99,13 +114,17 @@ MATCH_SETTLE = 0.5  # [s] between "graph up" and unpausing the sim
 def expectations(s: HoldScenario) -> list[TopicExpectation]:
     rec = 1 if s.record else 0
     est = 1 if s.estimator else 0
+    controllers = 2 if s.controller == "wbc" else 1  # subscribers of /joint_states
     out = [
-        TopicExpectation("/joint_states", 1, 1 + est + rec),
+        TopicExpectation("/joint_states", 1, controllers + est + rec),
         TopicExpectation("/joint_commands", 1, 1 + rec),
         TopicExpectation("/disturbance", 0, 1),
     ]
+    if s.controller == "wbc":
+        out.append(TopicExpectation("/ik/reference", 1, 1 + rec))
     if s.estimator:
-        out += [TopicExpectation("/imu", 1, est + rec), TopicExpectation("/odom", 1, rec)]
+        odom_readers = rec + (2 if s.controller == "wbc" else 0)
+        out += [TopicExpectation("/imu", 1, est + rec), TopicExpectation("/odom", 1, odom_readers)]
         out += [TopicExpectation(f"/foot_contact/{side}", 1, est + rec) for side in ("l_sole", "r_sole")]
     if s.record:
         out += [

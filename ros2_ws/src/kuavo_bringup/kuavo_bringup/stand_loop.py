@@ -158,7 +158,7 @@ def run_stand(scenario: StandScenario, kuavo: KuavoModel | None = None) -> Stand
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
         rec["base"].append(truth.p_W_base)
-        x, y, z, w = truth.quat_WB_xyzw
+        x, y, _z, _w = truth.quat_WB_xyzw
         rec["tilt"].append(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))))
         rec["tau"].append(applied)
         rec["ik"].append(ik_done - started)

@@ -243,7 +243,8 @@ class InstantaneousCmik(_CmikBase):
         P = independent_point_rows(np.asarray(target.p_W_contacts, dtype=float))
         H = np.concatenate([kin.mass * target.v_W_com, target.h])
         v = self.v.copy()
-        for self.iterations in range(1, self.config.instantaneous_iterations + 1):
+        for iteration in range(1, self.config.instantaneous_iterations + 1):
+            self.iterations = iteration
             c, Jc, q, dq_dv = self.constraints(v, q_pre, target, dt, P)
             e = pin.difference(model, q_star, q)[self.posture_rows]
             G = pin.dDifference(model, q_star, q, pin.ARG1)[self.posture_rows] @ dq_dv

@@ -172,9 +172,7 @@ class WholeBodyController:
         v_W, v_W_ref = R @ v[0:3], R_ref @ ref.v[0:3]
         w_W, w_W_ref = R @ v[3:6], R_ref @ ref.v[3:6]
         a_lin_W = (
-            R_ref @ ref.a[0:3]
-            + c.kp_torso_position * (ref.q[0:3] - q[0:3])
-            + c.kd_torso_position * (v_W_ref - v_W)
+            R_ref @ ref.a[0:3] + c.kp_torso_position * (ref.q[0:3] - q[0:3]) + c.kd_torso_position * (v_W_ref - v_W)
         )
         a_ang_W = (
             R_ref @ ref.a[3:6]

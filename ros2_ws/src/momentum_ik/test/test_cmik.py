@@ -96,7 +96,7 @@ def test_feedback_augments_follow_eq_20_and_21(kuavo):
     np.testing.assert_allclose(H[:3], kuavo.total_mass * 10.0 * np.array([0.01, 0.0, 0.0]), atol=1e-12)
     # (R^T R* − R*^T R)∨ with R = I is 2 sin(0.1) about y, toward R*.
     np.testing.assert_allclose(H[3:], [0.0, 2.0 * np.sin(0.1), 0.0], atol=1e-12)
-    C, d = ik.foot_constraint(target)
+    _C, d = ik.foot_constraint(target)
     P = independent_point_rows(ik.kin.p_W_contacts)
     np.testing.assert_allclose(d, P @ np.tile([0.0, 0.0, 0.02], 4), atol=1e-12)
 

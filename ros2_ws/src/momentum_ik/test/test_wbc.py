@@ -22,7 +22,9 @@ def contact_jacobian(kuavo, q):
     data = model.createData()
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
-    return np.vstack([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in kuavo.contact_frame_ids])
+    return np.vstack(
+        [pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in kuavo.contact_frame_ids]
+    )
 
 
 def test_standing_torques_are_gravity_compensation_with_the_feet_sharing_the_weight(kuavo):

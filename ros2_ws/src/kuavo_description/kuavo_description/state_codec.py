@@ -1,0 +1,82 @@
+"""The robot state from /odom + /joint_states, and pairing the two by stamp (no rclpy).
+
+Used by every controller node (MPC, IK, WBC): one conversion, one set of checks. Imports
+message packages only, so it is tested without a graph.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+
+from kuavo_description.model import KuavoModel
+
+
+class StateRejected(ValueError):
+    """/odom or /joint_states is malformed; the reason is the exception text."""
+
+
+def stamp_ns(msg) -> int:
+    """header.stamp in integer nanoseconds (exact matching key)."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def configuration(kuavo: KuavoModel, odom: Odometry, joints: JointState) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio (q, v) from the estimated base (/odom, twist in base_link) and the encoders.
+
+    Raises:
+        StateRejected: a leg joint missing, inconsistent lengths, non-finite values or a
+            quaternion far from unit norm.
+    """
+    names = kuavo.joint_names
+    index = {n: i for i, n in enumerate(joints.name)}
+    missing = [n for n in names if n not in index]
+    if missing:
+        raise StateRejected(f"/joint_states lacks {missing}")
+    if len(joints.position) != len(joints.name) or len(joints.velocity) != len(joints.name):
+        raise StateRejected(
+            f"/joint_states has {len(joints.name)} names, {len(joints.position)} positions, "
+            f"{len(joints.velocity)} velocities"
+        )
+    p, o = odom.pose.pose.position, odom.pose.pose.orientation
+    lin, ang = odom.twist.twist.linear, odom.twist.twist.angular
+    q = np.zeros(kuavo.pin_model.nq)
+    v = np.zeros(kuavo.pin_model.nv)
+    q[0:7] = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+    v[0:6] = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+    q[kuavo.pin_q_index] = [joints.position[index[n]] for n in names]
+    v[kuavo.pin_v_index] = [joints.velocity[index[n]] for n in names]
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        raise StateRejected("state has non-finite values")
+    norm = float(np.linalg.norm(q[3:7]))
+    if abs(norm - 1.0) > 1e-3:
+        raise StateRejected(f"/odom orientation is not a unit quaternion (norm {norm:.4f})")
+    q[3:7] /= norm
+    return q, v
+
+
+class StampMatcher:
+    """Collects messages of several streams and releases them when one stamp is complete.
+
+    Ticks complete in any order; incomplete ones older than ``max_pending`` newer ticks are
+    dropped (counted in ``dropped``).
+    """
+
+    def __init__(self, keys: tuple[str, ...], max_pending: int = 200) -> None:
+        self.keys = tuple(keys)
+        self.max_pending = max_pending
+        self.pending: dict[int, dict] = {}
+        self.dropped = 0
+
+    def add(self, key: str, msg) -> tuple[int, dict] | None:
+        """Add one message; returns (stamp_ns, {key: msg}) when its tick became complete."""
+        stamp = stamp_ns(msg)
+        slot = self.pending.setdefault(stamp, {})
+        slot[key] = msg
+        if len(slot) == len(self.keys):
+            return stamp, self.pending.pop(stamp)
+        while len(self.pending) > self.max_pending:
+            del self.pending[min(self.pending)]
+            self.dropped += 1
+        return None

@@ -1,0 +1,18 @@
+# ik_node parameters (momentum_ik/ik_node.py); cmik.* and landing.* are momentum_ik.config.
+ik_node:
+  ros__parameters:
+    form: simplified       # simplified (Eq. 19, the real-time form) or instantaneous (Eq. 18)
+    control_period: 0.002  # [s] nominal tick (the stamps' spacing is used when they are regular)
+    mpc_period: 0.01       # [s] the MPC's tick (Table II: 10 ms)
+    plan_delay: 0.01       # [s] tick t uses the plan of the last MPC tick <= t - plan_delay (lockstep)
+    plan_wait: 1.0         # [s wall] wait that long for the wanted plan, then use the newest
+    plan_timeout: 0.05     # [s sim] a plan older than this (beyond plan_delay) is stale: hold
+    cmik:
+      k_rho: 10.0          # Table II
+      k_r: 10.0            # Table II
+      k_R: 1.0             # Table II
+    landing:
+      kp_xi: 0.1           # Table II
+      kd_xi: 0.03
+      kp_theta: 0.5
+      kd_theta: 0.2

@@ -1,0 +1,163 @@
+"""``ik_node``: /odom + /joint_states + /mpc/plan → /ik/reference at the control rate (CMIK + landing).
+
+Each state tick (an /odom and the /joint_states of the same stamp) gets one reference with
+that stamp (:mod:`momentum_ik.ik_codec`), computed by
+:class:`momentum_ik.ik_controller.CentroidalIkController` (Eq. 19 or 18, landing Eq. 22).
+
+Lockstep: the reference of tick t uses the plan the MPC computed from the state of the
+last MPC tick at least ``plan_delay`` before t (its ``state_stamp``). Once the MPC has
+published, the node waits for exactly that plan, so the same seed gives the same trace;
+if it has not come ``plan_wait`` seconds of wall time later, the newest plan is used and
+counted. Without any plan (or with one older than ``plan_timeout``) the IK holds the
+standing posture. Invalid inputs are logged with the reason and skipped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from cdm_planner import reference_codec
+from kuavo_description.model import load_kuavo
+from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
+from kuavo_description.state_codec import StampMatcher, StateRejected, configuration
+from kuavo_description.typed_config import ConfigError
+from momentum_ik import ik_codec
+from momentum_ik.cmik import CmikFailed, TargetRejected
+from momentum_ik.config import CmikConfig, LandingGains
+from momentum_ik.ik_controller import CentroidalIkController
+from momentum_ik.plan_sampling import MpcPlan, PlanRejected
+
+MAX_PLANS = 50
+
+
+class IkNode(Node):
+    def __init__(self) -> None:
+        super().__init__("ik_node")
+        ro = ParameterDescriptor(read_only=True)
+        form = str(self.declare_parameter("form", "simplified", ro).value)
+        self.control_period = float(self.declare_parameter("control_period", 0.002, ro).value)
+        self.mpc_period = float(self.declare_parameter("mpc_period", 0.01, ro).value)
+        self.plan_delay = float(self.declare_parameter("plan_delay", 0.01, ro).value)
+        self.plan_wait = float(self.declare_parameter("plan_wait", 1.0, ro).value)
+        plan_timeout = float(self.declare_parameter("plan_timeout", 0.05, ro).value)
+        if not (self.control_period > 0 and self.mpc_period > 0 and self.plan_delay >= 0):
+            raise ConfigError("control_period and mpc_period must be positive, plan_delay non-negative")
+        self.kuavo = load_kuavo()
+        self.controller = CentroidalIkController(
+            self.kuavo,
+            declare_config(self, CmikConfig, "cmik."),
+            declare_config(self, LandingGains, "landing."),
+            form=form,
+            plan_timeout=plan_timeout + self.plan_delay,
+        )
+        self.matcher = StampMatcher(("odom", "joints"))
+        self.plans: dict[int, MpcPlan] = {}
+        self.waiting: list[tuple[int, float, dict]] = []  # (stamp, wall time, msgs) held for a plan
+        self.last_stamp: int | None = None
+        self.counts = {"references": 0, "rejected": 0, "failed": 0, "plan_late": 0}
+        self.last_ms = math.nan
+        self.reasons = ReasonLog(self)
+        self.pub = self.create_publisher(JointState, "/ik/reference", STREAM_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(Odometry, "/odom", lambda m: self._on_state("odom", m), STREAM_QOS)
+        self.create_subscription(JointState, "/joint_states", lambda m: self._on_state("joints", m), STREAM_QOS)
+        self.create_subscription(Float64MultiArray, "/mpc/plan", self._on_plan, STREAM_QOS)
+        self.create_timer(0.1, self._diagnostics)
+        self.create_timer(0.05, self._flush_late)
+        self.get_logger().info(f"CMIK ({form}) ready")
+
+    # -- inputs -----------------------------------------------------------------------
+    def _on_plan(self, msg: Float64MultiArray) -> None:
+        try:
+            channels, meta = reference_codec.decode_channels(msg)
+            plan = MpcPlan.from_channels(channels, meta)
+        except (reference_codec.ReferenceRejected, PlanRejected) as exc:
+            self.counts["rejected"] += 1
+            self.reasons.warn("/mpc/plan", str(exc))
+            return
+        self.plans[round(plan.state_stamp * 1e9)] = plan
+        while len(self.plans) > MAX_PLANS:
+            del self.plans[min(self.plans)]
+        self._drain()
+
+    def _on_state(self, key: str, msg) -> None:
+        complete = self.matcher.add(key, msg)
+        if complete is not None:
+            self.waiting.append((complete[0], time.monotonic(), complete[1]))
+            self.waiting.sort(key=lambda item: item[0])
+            self._drain()
+
+    # -- lockstep plan selection ------------------------------------------------------
+    def _wanted_plan_stamp(self, stamp: int) -> int:
+        """state_stamp [ns] of the plan tick ``stamp`` uses: the last MPC tick ≤ t − plan_delay."""
+        period = round(self.mpc_period * 1e9)
+        return ((stamp - round(self.plan_delay * 1e9)) // period) * period
+
+    def _plan_for(self, stamp: int, late: bool) -> tuple[MpcPlan | None, bool]:
+        """(plan, ready): ready is False while the wanted plan may still come."""
+        if not self.plans:
+            return None, True
+        wanted = self._wanted_plan_stamp(stamp)
+        if wanted in self.plans:
+            return self.plans[wanted], True
+        older = [s for s in self.plans if s <= stamp]
+        if max(self.plans) > wanted or late:  # it will not come (the MPC skipped it) or waited enough
+            if late:
+                self.counts["plan_late"] += 1
+            return (self.plans[max(older)] if older else None), True
+        return None, False
+
+    def _drain(self, flush_before: float | None = None) -> None:
+        while self.waiting:
+            stamp, arrived, msgs = self.waiting[0]
+            late = flush_before is not None and arrived < flush_before
+            plan, ready = self._plan_for(stamp, late)
+            if not ready:
+                return
+            self.waiting.pop(0)
+            self._compute(stamp, msgs, plan)
+
+    def _flush_late(self) -> None:
+        self._drain(flush_before=time.monotonic() - self.plan_wait)
+
+    # -- one tick ---------------------------------------------------------------------------
+    def _compute(self, stamp: int, msgs: dict, plan: MpcPlan | None) -> None:
+        t = stamp * 1e-9
+        dt = self.control_period
+        if self.last_stamp is not None and 0 < stamp - self.last_stamp <= round(0.05 * 1e9):
+            dt = (stamp - self.last_stamp) * 1e-9
+        started = time.perf_counter()
+        try:
+            q, v = configuration(self.kuavo, msgs["odom"], msgs["joints"])
+            step = self.controller.step(t, q, v, plan, dt)
+        except (StateRejected, TargetRejected, CmikFailed, ValueError) as exc:
+            self.counts["rejected" if not isinstance(exc, CmikFailed) else "failed"] += 1
+            self.reasons.warn("tick", f"{exc} (t={t:.3f} s)")
+            return
+        self.last_ms = (time.perf_counter() - started) * 1e3
+        self.last_stamp = stamp
+        self.counts["references"] += 1
+        self.pub.publish(ik_codec.reference_to_msg(self.kuavo, t, step.q, step.v, step.stance))
+
+    def _diagnostics(self) -> None:
+        values = {**self.counts, "mode": self.controller.mode, "last_ms": self.last_ms, "form": self.controller.form}
+        values["dropped_states"] = self.matcher.dropped
+        level = DiagnosticStatus.WARN if self.counts["failed"] or self.counts["plan_late"] else DiagnosticStatus.OK
+        message = self.controller.mode if self.controller.initialised else "waiting for state"
+        self.diag_pub.publish(diagnostic(self, level, message, values))
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(IkNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,99 @@
+"""The MPC's plan as the IK reads it: channels by name, sampled at control ticks (ROS-free).
+
+/mpc/plan (:mod:`cdm_planner.reference_codec`, ``kind=mpc_plan``) carries knots 10 ms apart
+with channels ``t, stance, r, rd, h, L, rho, f``; the control loop runs faster (2 ms), so
+the IK interpolates linearly between knots and takes ρ̇ from the bracketing knots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+REQUIRED = {"t": 1, "stance": 4, "r": 3, "rd": 3, "h": 3, "rho": 12}
+
+
+class PlanRejected(ValueError):
+    """A plan lacks channels, has the wrong widths, non-finite values or unordered knots."""
+
+
+@dataclass(frozen=True)
+class PlanSample:
+    """The plan at one instant, world frame.
+
+    Attributes:
+        p_W_com, v_W_com, h: r, ṙ, h (3,) each.
+        p_W_contacts, v_W_contacts: ρ, ρ̇ (4, 3).
+        stance: contact schedule of the interval holding the instant (4,) bool.
+    """
+
+    p_W_com: np.ndarray
+    v_W_com: np.ndarray
+    h: np.ndarray
+    p_W_contacts: np.ndarray
+    v_W_contacts: np.ndarray
+    stance: np.ndarray
+
+
+@dataclass(frozen=True)
+class MpcPlan:
+    """One /mpc/plan: knot times are absolute (``t_start`` + the ``t`` channel) [s]."""
+
+    t: np.ndarray  # (K,)
+    stance: np.ndarray  # (K, 4) bool
+    r: np.ndarray  # (K, 3)
+    rd: np.ndarray  # (K, 3)
+    h: np.ndarray  # (K, 3)
+    rho: np.ndarray  # (K, 4, 3)
+    state_stamp: float  # time of the state the MPC solved from [s]
+
+    @classmethod
+    def from_channels(cls, channels: dict[str, np.ndarray], meta: dict[str, str]) -> MpcPlan:
+        missing = [n for n in REQUIRED if n not in channels]
+        if missing:
+            raise PlanRejected(f"plan lacks channels {missing}")
+        wrong = [f"{n}[{channels[n].shape[1]}≠{w}]" for n, w in REQUIRED.items() if channels[n].shape[1] != w]
+        if wrong:
+            raise PlanRejected(f"plan channels have the wrong widths: {wrong}")
+        if meta.get("kind") != "mpc_plan":
+            raise PlanRejected(f"expected kind=mpc_plan, got {meta.get('kind')!r}")
+        try:
+            t_start = float(meta["t_start"])
+            state_stamp = float(meta.get("state_stamp", t_start))
+        except (KeyError, ValueError) as exc:
+            raise PlanRejected(f"plan metadata lacks a numeric t_start/state_stamp: {exc}") from exc
+        values = np.concatenate([channels[n].ravel() for n in REQUIRED] + [[t_start, state_stamp]])
+        if not np.all(np.isfinite(values)):
+            raise PlanRejected("plan has non-finite values")
+        t = t_start + channels["t"][:, 0]
+        if t.size < 2 or np.any(np.diff(t) <= 0.0):
+            raise PlanRejected("plan needs at least 2 knots with increasing times")
+        return cls(
+            t=t,
+            stance=channels["stance"] > 0.5,
+            r=channels["r"],
+            rd=channels["rd"],
+            h=channels["h"],
+            rho=channels["rho"].reshape(-1, 4, 3),
+            state_stamp=state_stamp,
+        )
+
+    def sample(self, t: float) -> PlanSample:
+        """Linear interpolation at t (held at the ends)."""
+        t = float(np.clip(t, self.t[0], self.t[-1]))
+        i = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2))
+        span = self.t[i + 1] - self.t[i]
+        a = (t - self.t[i]) / span
+
+        def lerp(x: np.ndarray) -> np.ndarray:
+            return (1.0 - a) * x[i] + a * x[i + 1]
+
+        return PlanSample(
+            p_W_com=lerp(self.r),
+            v_W_com=lerp(self.rd),
+            h=lerp(self.h),
+            p_W_contacts=lerp(self.rho),
+            v_W_contacts=(self.rho[i + 1] - self.rho[i]) / span,
+            stance=self.stance[i].copy(),
+        )

@@ -1,0 +1,113 @@
+"""/ik/reference codec round trip and rejections; plan sampling; the IK controller's modes."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from cdm_planner import reference_codec
+from kuavo_description.model import load_kuavo
+from momentum_ik import ik_codec
+from momentum_ik.ik_controller import CentroidalIkController
+from momentum_ik.kinematics import WholeBodyKinematics
+from momentum_ik.plan_sampling import MpcPlan, PlanRejected
+
+
+@pytest.fixture(scope="module")
+def kuavo():
+    return load_kuavo()
+
+
+def test_reference_round_trip(kuavo):
+    rng = np.random.default_rng(0)
+    q = kuavo.random_configuration(rng)
+    v = rng.normal(size=16)
+    stance = np.array([True, True, False, False])
+    t, q2, v2, stance2 = ik_codec.msg_to_reference(kuavo, ik_codec.reference_to_msg(kuavo, 12.346, q, v, stance))
+    assert t == pytest.approx(12.346, abs=1e-9)
+    np.testing.assert_allclose(pin.difference(kuavo.pin_model, q, q2), 0.0, atol=1e-12)
+    np.testing.assert_allclose(v2, v, atol=1e-12)
+    np.testing.assert_array_equal(stance2, stance)
+
+
+def test_reference_rejections(kuavo):
+    q, v = kuavo.q_nominal, np.zeros(16)
+    good = ik_codec.reference_to_msg(kuavo, 1.0, q, v, np.ones(4, bool))
+    cases = {
+        "frame_id": lambda m: setattr(m.header, "frame_id", "odom"),
+        "lacks": lambda m: (
+            setattr(m, "name", m.name[1:]),
+            setattr(m, "position", m.position[1:]),
+            setattr(m, "velocity", m.velocity[1:]),
+        ),
+        "positions": lambda m: setattr(m, "position", m.position[:-1]),
+        "non-finite": lambda m: setattr(m, "velocity", [float("nan"), *list(m.velocity[1:])]),
+    }
+    for reason, spoil in cases.items():
+        msg = ik_codec.reference_to_msg(kuavo, 1.0, q, v, np.ones(4, bool))
+        spoil(msg)
+        with pytest.raises(ik_codec.ReferenceRejected, match=reason):
+            ik_codec.msg_to_reference(kuavo, msg)
+    ik_codec.msg_to_reference(kuavo, good)
+
+
+def plan_channels(kuavo, n=11, dt=0.01, lift_left_after=None):
+    kin = WholeBodyKinematics(kuavo)
+    kin.update(kuavo.q_nominal)
+    t = np.arange(n) * dt
+    r = kin.p_W_com + np.outer(t, [0.1, 0.0, 0.0])
+    rho = np.tile(kin.p_W_contacts.reshape(12), (n, 1))
+    stance = np.ones((n, 4))
+    if lift_left_after is not None:
+        stance[lift_left_after:, :2] = 0.0
+        rho[lift_left_after:, [2, 5]] += np.linspace(0.0, 0.02, n - lift_left_after)[:, None]
+    return {
+        "t": t[:, None],
+        "stance": stance,
+        "r": r,
+        "rd": np.tile([0.1, 0.0, 0.0], (n, 1)),
+        "h": np.zeros((n, 3)),
+        "L": np.zeros((n, 3)),
+        "rho": rho,
+        "f": np.zeros((n, 12)),
+    }
+
+
+def test_plan_sampling_interpolates_and_differences(kuavo):
+    channels = plan_channels(kuavo, lift_left_after=5)
+    msg = reference_codec.encode_channels(channels, {"kind": "mpc_plan", "t_start": 2.0, "state_stamp": 2.0})
+    plan = MpcPlan.from_channels(*reference_codec.decode_channels(msg))
+    s = plan.sample(2.025)
+    np.testing.assert_allclose(s.p_W_com, channels["r"][2] + 0.5 * (channels["r"][3] - channels["r"][2]))
+    np.testing.assert_array_equal(s.stance, [True] * 4)
+    s = plan.sample(2.075)
+    np.testing.assert_array_equal(s.stance, [False, False, True, True])
+    np.testing.assert_allclose(s.v_W_contacts[0], [0.0, 0.0, 0.02 / 5 / 0.01], atol=1e-12)
+    np.testing.assert_allclose(plan.sample(5.0).p_W_com, channels["r"][-1])  # held at the end
+    with pytest.raises(PlanRejected, match="kind"):
+        MpcPlan.from_channels(channels, {"kind": "jump", "t_start": "0"})
+    with pytest.raises(PlanRejected, match="lacks"):
+        MpcPlan.from_channels({k: v for k, v in channels.items() if k != "h"}, {"kind": "mpc_plan", "t_start": "0"})
+    bad = {**channels, "r": np.full_like(channels["r"], np.nan)}
+    with pytest.raises(PlanRejected, match="non-finite"):
+        MpcPlan.from_channels(bad, {"kind": "mpc_plan", "t_start": "0"})
+
+
+def test_controller_holds_without_a_plan_and_lifts_a_swing_foot_with_the_landing_law(kuavo):
+    controller = CentroidalIkController(kuavo)
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    step = controller.step(0.0, q, v, None, 0.002)
+    assert step.mode == "hold" and step.stance.all()
+    np.testing.assert_allclose(pin.difference(kuavo.pin_model, q, step.q), 0.0, atol=1e-6)
+    channels = plan_channels(kuavo, lift_left_after=1)
+    plan = MpcPlan.from_channels(channels, {"kind": "mpc_plan", "t_start": "0.0", "state_stamp": "0.0"})
+    for k in range(1, 20):
+        step = controller.step(0.002 * k, q, v, plan, 0.002)
+    assert step.mode == "plan"
+    np.testing.assert_array_equal(step.stance, [False, False, True, True])
+    kin = WholeBodyKinematics(kuavo)
+    kin.update(step.q)
+    lifted = kin.p_W_contacts[:2, 2] - channels["rho"][0, [2, 5]]
+    assert np.all(lifted > 0.001)  # the left foot goes up
+    np.testing.assert_allclose(kin.p_W_contacts[2:], channels["rho"][0].reshape(4, 3)[2:], atol=1e-4)  # right stays
+    stale = controller.step(1.0, q, v, plan, 0.002)  # plan 1 s old: hold where the robot is
+    assert stale.mode == "hold" and stale.stance.all()
