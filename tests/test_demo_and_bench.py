@@ -62,6 +62,22 @@ def test_planner_and_mpc_benchmarks_run_quick():
     assert all(r.median > 0 and r.p99 >= r.median for r in records)
 
 
+def test_ik_and_wbc_benchmarks_run_quick():
+    from kuavo_bringup.benchmarks import BENCHMARKS
+
+    records = BENCHMARKS["ik"](True) + BENCHMARKS["wbc"](True)
+    names = [r.name for r in records]
+    assert names == [
+        "ik cmik eq19 simplified",
+        "ik cmik eq18 instantaneous",
+        "ik landing eq22",
+        "wbc qp tick",
+        "wbc proxqp solve only",
+    ]
+    assert all(r.median > 0 and r.p99 >= r.median for r in records)
+    assert records[3].reference_median > 0  # OSQP on the same QPs
+
+
 def test_bench_rejects_unknown_names():
     result = subprocess.run(
         [str(REPO_ROOT / "kuavo"), "bench", "warp-drive"], capture_output=True, text=True, timeout=120

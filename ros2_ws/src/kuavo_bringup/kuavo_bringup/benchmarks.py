@@ -7,6 +7,7 @@ theirs here (planner, mpc, ik, wbc, sim, loop).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import mujoco
@@ -266,9 +267,110 @@ def bench_mpc(quick: bool) -> list[BenchResult]:
     return results
 
 
+def _jump_states(quick: bool):
+    """(q, v, stance, targets) along the in-place library jump (launch, flight, landing), 50 ms knots."""
+    from cdm_planner.library import TrajectoryLibrary
+    from momentum_ik.cmik import CentroidalTarget
+
+    plan = TrajectoryLibrary.load().trajectory("in_place")
+    knots = range(0, len(plan.t) - 1, 4 if quick else 1)
+    dt = np.diff(plan.t)
+    states = []
+    for k in knots:
+        target = CentroidalTarget(
+            p_W_com=plan.r[k + 1],
+            v_W_com=plan.rd[k + 1],
+            h=plan.h[k + 1],
+            p_W_contacts=plan.rho[k + 1],
+            v_W_contacts=(plan.rho[k + 1] - plan.rho[k]) / dt[k],
+            R_W_torso_nominal=np.eye(3),
+        )
+        states.append((plan.q[k], plan.v[k], plan.q[k + 1], plan.v[k + 1], (plan.v[k + 1] - plan.v[k]) / dt[k],
+                       bool(plan.stance[k]), target))  # fmt: skip
+    return states
+
+
+def bench_ik(quick: bool) -> list[BenchResult]:
+    """CMIK Eq. (19) and Eq. (18) and the landing law Eq. (22) on the states of the in-place jump."""
+    from momentum_ik.cmik import InstantaneousCmik, SimplifiedCmik
+    from momentum_ik.kinematics import WholeBodyKinematics
+    from momentum_ik.landing import LandingController
+
+    kuavo = load_kuavo()
+    states = _jump_states(quick)
+    repeat = 20 if quick else 200
+    results = []
+    for name, cls, paper, goal in (
+        ("ik cmik eq19 simplified", SimplifiedCmik, 1.0, 0.1),
+        ("ik cmik eq18 instantaneous", InstantaneousCmik, 2.5, 0.5),
+    ):
+        ik = cls(kuavo)
+        samples = []
+        for q, v, *_, target in states:
+            ik.reset(q, v)
+            samples.append(time_calls(lambda ik=ik, target=target: ik.step(target, 0.002), repeat, warmup=2))
+        results.append(
+            summarise(name, np.concatenate(samples), "ms", paper=paper,
+                      notes=f"{len(states)} states of the in-place jump, one control tick; goal <= {goal} ms")
+        )  # fmt: skip
+    law = LandingController()
+    kin = WholeBodyKinematics(kuavo)
+    samples = []
+    for q, v, *_, target in states:
+        kin.update(q)
+        H = kin.A_G @ v
+        est = (kin.p_W_com.copy(), H[:3] / kin.mass, kin.p_W_contacts.copy(), (kin.J_W_contacts @ v).reshape(4, 3))
+        mpc = (target.p_W_com, target.v_W_com, target.p_W_contacts, target.v_W_contacts)
+        samples.append(time_calls(lambda est=est, mpc=mpc: law.targets(*est, *mpc), repeat, warmup=2))
+    results.append(
+        summarise(
+            "ik landing eq22", np.concatenate(samples), "ms", paper=0.1, notes="4 contact points; goal <= 0.05 ms"
+        )
+    )
+    return results
+
+
+def bench_wbc(quick: bool) -> list[BenchResult]:
+    """The WBC QP along the in-place jump (stance and flight), warm from tick to tick; OSQP on the same QPs."""
+    import osqp
+    from scipy import sparse
+
+    from momentum_ik.wbc import WbcReference, WholeBodyController
+
+    kuavo = load_kuavo()
+    wbc = WholeBodyController(kuavo)
+    states = _jump_states(quick)
+    repeat = 10 if quick else 100
+    solve, qp_only, reference, gaps = [], [], [], []
+    for q, v, q_ref, v_ref, a_ref, stance, _ in states:
+        ref = WbcReference(q_ref, v_ref, a_ref, np.full(4, stance))
+        solve.append(time_calls(lambda q=q, v=v, ref=ref: wbc.solve(q, v, ref), repeat, warmup=2))
+        out = wbc.solve(q, v, ref)
+        qp_only.append(out.solve_time)
+        qp = wbc.build(q, v, ref)
+        P = sparse.csc_matrix(np.triu(qp.H))
+        A = sparse.csc_matrix(np.vstack([qp.A, qp.C]))
+        lower, upper = np.concatenate([qp.b, qp.lower]), np.concatenate([qp.b, qp.upper])
+        started = time.perf_counter()
+        solver = osqp.OSQP()
+        solver.setup(P, qp.g, A, lower, upper, verbose=False, eps_abs=1e-6, eps_rel=1e-6, polishing=True)
+        result = solver.solve()
+        reference.append(time.perf_counter() - started)
+        gaps.append(float(np.abs(result.x[: wbc.nv] - out.qdd).max()))
+    results = [
+        summarise("wbc qp tick", np.concatenate(solve), "ms", reference_median=float(np.median(reference) * 1e3),
+                  notes=f"build + ProxQP + torques, {len(states)} jump states; goal <= 0.5 ms; "
+                        f"reference: OSQP cold on the same QP (max |dq̈| {max(gaps):.1e})"),
+        summarise("wbc proxqp solve only", np.array(qp_only), "ms", notes="update + solve of the dense QP"),
+    ]  # fmt: skip
+    return results
+
+
 BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "model": bench_model,
     "sim": bench_sim,
     "planner": bench_planner,
     "mpc": bench_mpc,
+    "ik": bench_ik,
+    "wbc": bench_wbc,
 }

@@ -15,6 +15,8 @@ velocities and accelerations have full row rank.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -34,16 +36,17 @@ def independent_point_rows(p_W_contacts: np.ndarray) -> np.ndarray:
     """
     P = np.zeros((2 * ROWS_PER_FOOT, 12))
     for foot, (heel, toe) in enumerate(FEET):
-        axis = p_W_contacts[toe] - p_W_contacts[heel]
-        axis /= np.linalg.norm(axis)
-        lateral = np.cross((0.0, 0.0, 1.0), axis)
-        norm = np.linalg.norm(lateral)
-        lateral = lateral / norm if norm > 1e-6 else np.array([0.0, 1.0, 0.0])
-        normal = np.cross(axis, lateral)
+        ax, ay, az = (p_W_contacts[toe] - p_W_contacts[heel]).tolist()
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
+        ax, ay, az = ax / norm, ay / norm, az / norm
+        lx, ly = -ay, ax  # lateral = e_z × axis (written out: np.cross costs ~10 µs a call)
+        lnorm = math.sqrt(lx * lx + ly * ly)
+        lx, ly = (lx / lnorm, ly / lnorm) if lnorm > 1e-6 else (0.0, 1.0)
         r0 = foot * ROWS_PER_FOOT
+        c = 3 * toe
         P[r0 : r0 + 3, 3 * heel : 3 * heel + 3] = np.eye(3)
-        P[r0 + 3, 3 * toe : 3 * toe + 3] = lateral
-        P[r0 + 4, 3 * toe : 3 * toe + 3] = normal
+        P[r0 + 3, c : c + 3] = (lx, ly, 0.0)
+        P[r0 + 4, c : c + 3] = (-az * ly, az * lx, ax * ly - ay * lx)  # axis × lateral
     return P
 
 

@@ -39,6 +39,9 @@ def leg_direction(xi: np.ndarray, xi_dot: np.ndarray) -> tuple[np.ndarray, np.nd
     return theta, theta_dot
 
 
+_SHAPES = [(3,), (3,), (4, 3), (4, 3)] * 2
+
+
 class LandingController:
     """Eq. (22) with per-axis gains (Table II: the same value on x, y, z)."""
 
@@ -67,27 +70,22 @@ class LandingController:
         """
         arrays = [
             np.asarray(a, dtype=float)
-            for a in (
-                p_W_com_est,
-                v_W_com_est,
-                p_W_contacts_est,
-                v_W_contacts_est,
-                p_W_com_mpc,
-                v_W_com_mpc,
-                p_W_contacts_mpc,
-                v_W_contacts_mpc,
-            )
-        ]
-        for a, shape in zip(arrays, [(3,), (3,), (4, 3), (4, 3)] * 2, strict=True):
-            if a.shape != shape or not np.all(np.isfinite(a)):
-                raise ValueError(f"landing input must be finite with shape {shape}, got {a.shape}")
+            for a in (p_W_com_est, v_W_com_est, p_W_contacts_est, v_W_contacts_est,
+                      p_W_com_mpc, v_W_com_mpc, p_W_contacts_mpc, v_W_contacts_mpc)
+        ]  # fmt: skip
+        if [a.shape for a in arrays] != _SHAPES:
+            raise ValueError(f"landing inputs must have shapes {_SHAPES}, got {[a.shape for a in arrays]}")
         r_est, rd_est, rho_est, rhod_est, r_mpc, rd_mpc, rho_mpc, rhod_mpc = arrays
-        xi_est, xid_est = r_est - rho_est, rd_est - rhod_est  # Eq. (11)
-        xi_mpc, xid_mpc = r_mpc - rho_mpc, rd_mpc - rhod_mpc
-        if np.linalg.norm(xi_est, axis=1).min() < 1e-3 or np.linalg.norm(xi_mpc, axis=1).min() < 1e-3:
+        # Eq. (11) for the estimate (rows 0–3) and the plan (rows 4–7) at once.
+        xi = np.concatenate([r_est - rho_est, r_mpc - rho_mpc])
+        xid = np.concatenate([rd_est - rhod_est, rd_mpc - rhod_mpc])
+        if not (np.isfinite(xi).all() and np.isfinite(xid).all() and np.isfinite(r_est).all()):
+            raise ValueError("landing inputs must be finite")
+        if np.einsum("ij,ij->i", xi, xi).min() < 1e-6:
             raise ValueError("leg vector shorter than 1 mm: CoM on a contact point")
-        theta_est, thetad_est = leg_direction(xi_est, xid_est)
-        theta_mpc, thetad_mpc = leg_direction(xi_mpc, xid_mpc)
+        theta, thetad = leg_direction(xi, xid)
+        xi_est, xi_mpc, xid_est, xid_mpc = xi[:4], xi[4:], xid[:4], xid[4:]
+        theta_est, theta_mpc, thetad_est, thetad_mpc = theta[:4], theta[4:], thetad[:4], thetad[4:]
         xi_des = xi_mpc + self.kp_xi * (xi_mpc - xi_est) + self.kd_xi * (xid_mpc - xid_est)
         theta_des = theta_mpc + self.kp_theta * (theta_mpc - theta_est) + self.kd_theta * (thetad_mpc - thetad_est)
         length = np.linalg.norm(xi_des, axis=1, keepdims=True)

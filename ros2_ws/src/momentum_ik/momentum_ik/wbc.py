@@ -31,6 +31,7 @@ joint PD around the IK reference (gains by joint type), clipped to Table I's lim
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,7 +81,7 @@ class WbcOutput:
         tau_qp: the QP's torques before the PD term, same order (10,).
         qdd: the QP's generalised acceleration (16,).
         f_W: contact forces (4, 3) [N].
-        solve_time: ProxQP's solve time [s].
+        solve_time: wall time of the ProxQP update + solve [s].
         iterations: ProxQP iterations.
     """
 
@@ -90,6 +91,23 @@ class WbcOutput:
     f_W: np.ndarray
     solve_time: float
     iterations: int
+
+
+@dataclass(frozen=True)
+class WbcQp:
+    """One tick's QP, ½ xᵀHx + gᵀx s.t. A x = b, lower ≤ C x ≤ upper, and what recovers τ."""
+
+    mode: _ModeQp
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    M: np.ndarray  # mass matrix (16, 16)
+    bias: np.ndarray  # C(q, q̇) q̇ + g(q) (16,)
+    Jc: np.ndarray  # stance points' Jacobian rows (3·n, 16)
 
 
 def _rotation_error_W(R_WB: np.ndarray, R_WB_ref: np.ndarray) -> np.ndarray:
@@ -179,7 +197,9 @@ class WholeBodyController:
             + c.kp_torso_orientation * _rotation_error_W(R, R_ref)
             + c.kd_torso_orientation * (w_W_ref - w_W)
         )
-        torso = np.concatenate([R.T @ a_lin_W - np.cross(v[3:6], v[0:3]), R.T @ a_ang_W])
+        w, u = v[3:6], v[0:3]
+        w_cross_u = np.array([w[1] * u[2] - w[2] * u[1], w[2] * u[0] - w[0] * u[2], w[0] * u[1] - w[1] * u[0]])
+        torso = np.concatenate([R.T @ a_lin_W - w_cross_u, R.T @ a_ang_W])
         dq = pin.difference(self.model, q, ref.q)[6:]
         joints = ref.a[6:] + c.kp_joint * dq + c.kd_joint * (ref.v[6:] - v[6:])
         v_feet, v_feet_ref = (kin.J_W_contacts @ v).reshape(NC, 3), (rk.J_W_contacts @ ref.v).reshape(NC, 3)
@@ -188,6 +208,28 @@ class WholeBodyController:
 
     def solve(self, q: np.ndarray, v: np.ndarray, ref: WbcReference) -> WbcOutput:
         """Joint torques for the measured state (q, v) tracking ``ref``; raises :class:`WbcFailed`."""
+        qp = self.build(q, v, ref)
+        mode, nv, act = qp.mode, self.nv, self.actuated
+        started = time.perf_counter()
+        results = mode.solve(qp.H, qp.g, qp.A, qp.b, qp.C, qp.lower, qp.upper)
+        elapsed = time.perf_counter() - started
+        status = results.info.status
+        x = np.asarray(results.x)
+        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
+            raise WbcFailed(str(status).rsplit(".", 1)[-1])
+        qdd = x[:nv]
+        mode.f_previous = x[nv:].copy()
+        f_W = np.zeros((NC, 3))
+        f_W[mode.points] = x[nv:].reshape(-1, 3)
+        tau_pin = qp.M[act] @ qdd + qp.bias[act] - qp.Jc[:, act].T @ x[nv:]
+        tau_qp = np.clip(tau_pin, -self.tau_max, self.tau_max)
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        pd = self.pd_kp * pin.difference(self.model, q, ref.q)[act] + self.pd_kd * (ref.v[act] - v[act])
+        tau = np.clip(tau_qp + pd, -self.tau_max, self.tau_max)
+        return WbcOutput(tau, tau_qp, qdd, f_W, elapsed, int(results.info.iter))
+
+    def build(self, q: np.ndarray, v: np.ndarray, ref: WbcReference) -> WbcQp:
+        """The QP of this tick (validated inputs; nothing solved)."""
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         self._validate(q, v, ref)
         c, model, kin, nv, act = self.config, self.model, self.kin, self.nv, self.actuated
@@ -252,20 +294,7 @@ class WholeBodyController:
                 H[:nv, :nv] += c.w_foot * PJ[rows].T @ PJ[rows]
                 g[:nv] -= c.w_foot * PJ[rows].T @ err
 
-        results = mode.solve(H, g, A, beq, C, lower, upper)
-        status = results.info.status
-        x = np.asarray(results.x)
-        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
-            raise WbcFailed(str(status).rsplit(".", 1)[-1])
-        qdd = x[:nv]
-        mode.f_previous = x[nv:].copy()
-        f_W = np.zeros((NC, 3))
-        f_W[mode.points] = x[nv:].reshape(-1, 3)
-        tau_pin = M[act] @ qdd + b[act] - Jc[:, act].T @ x[nv:]
-        tau_qp = np.clip(tau_pin, -self.tau_max, self.tau_max)
-        pd = self.pd_kp * pin.difference(model, q, ref.q)[act] + self.pd_kd * (ref.v[act] - v[act])
-        tau = np.clip(tau_qp + pd, -self.tau_max, self.tau_max)
-        return WbcOutput(tau, tau_qp, qdd, f_W, results.info.solve_time * 1e-6, int(results.info.iter))
+        return WbcQp(mode, H, g, A, beq, C, lower, upper, M, b, Jc)
 
     def damping_torques(self, v: np.ndarray) -> np.ndarray:
         """The safe mode: τ = −d q̇ on every joint (order of ``kuavo.joint_names``), clipped."""
