@@ -11,6 +11,8 @@
   <exec_depend>kuavo_description</exec_depend>
   <exec_depend>kuavo_sim_bridge</exec_depend>
   <exec_depend>cdm_planner</exec_depend>
+  <exec_depend>cdm_mpc</exec_depend>
+  <exec_depend>momentum_ik</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <!-- Python dependencies (numpy, scipy, pin, mujoco, casadi, osqp, ...) are pinned

@@ -1,7 +1,8 @@
 """``./kuavo graph`` and ``./kuavo cmd``: run the node graph and talk to it without ros2cli.
 
-``./kuavo graph`` starts the hold scenario (sim, estimator, joint-PD hold
-controller, recorder) as separate processes, streams their logs, and writes
+``./kuavo graph`` starts the hold scenario (sim, estimator, a standing controller —
+the joint-PD hold law or, with ``--controller wbc``, ik_node + wbc_node — and the
+recorder) as separate processes, streams their logs, and writes
 ``runs/<stamp>-graph/`` (bag, sim summary). ``./kuavo cmd`` publishes one
 command into a running graph (same ``ROS_DOMAIN_ID``):
 
@@ -42,11 +43,26 @@ def graph_main(argv: list[str]) -> int:
         default=None,
         help="torque [N m] on the torso at t=1 s for 0.1 s",
     )
+    parser.add_argument(
+        "--controller", choices=("hold", "wbc"), default="hold", help="joint-PD hold law or ik_node + wbc_node"
+    )
+    parser.add_argument(
+        "--push-force",
+        type=float,
+        nargs=3,
+        metavar=("FX", "FY", "FZ"),
+        default=None,
+        help="force [N] on the torso at t=1 s for 0.1 s (with --push: both)",
+    )
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
     out = args.out / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-graph"
-    push = DisturbanceSpec(1.0, 0.1, torque_W=tuple(args.push)) if args.push else None
+    push = None
+    if args.push or args.push_force:
+        push = DisturbanceSpec(
+            1.0, 0.1, force_W=tuple(args.push_force or (0.0, 0.0, 0.0)), torque_W=tuple(args.push or (0.0, 0.0, 0.0))
+        )
     scenario = HoldScenario(
         duration=args.duration,
         mode=args.mode,
@@ -54,6 +70,7 @@ def graph_main(argv: list[str]) -> int:
         control_rate_hz=args.control_rate,
         disturbance=push,
         record=not args.no_record,
+        controller=args.controller,
     )
     result = run_hold_scenario(scenario, out, log=sys.stdout, quiet=False)
     s = result.sim_summary
