@@ -76,3 +76,36 @@ def test_mpc_node_answers_each_tick_with_a_plan():
         np.testing.assert_allclose(channels["r"][0], plan.r[0], atol=1e-6)  # starts at the state it was given
     last = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
     assert last["solves"] == str(len(ticks)) and last["rejected"] == "1" and last["reference"] == "plan", last
+
+
+def test_a_late_solve_publishes_the_previous_plan_shifted_and_counts_it():
+    kuavo = load_kuavo()
+    plan = TrajectoryLibrary.load(source_library_dir()).trajectory("in_place")
+    plans, diagnostics = [], []
+    spec = NodeSpec("mpc_node", "cdm_mpc", "mpc_node", overrides={"deadline": 1e-6})  # every warm solve is late
+    with Graph([spec], quiet=True) as graph:
+        graph.subscribe(Float64MultiArray, "/mpc/plan", plans.append)
+        graph.subscribe(DiagnosticArray, "/diagnostics", diagnostics.append)
+        reference = graph.publisher(Float64MultiArray, "/planner/reference", qos=LATCHED_QOS)
+        joints_pub = graph.publisher(JointState, "/joint_states")
+        odom_pub = graph.publisher(Odometry, "/odom")
+        graph.wait_until_up([TopicExpectation("/odom"), TopicExpectation("/joint_states")], timeout=60.0)
+        reference.publish(reference_codec.trajectory_to_msg(plan, t_start=0.0, jump_id=1))
+        graph.spin(1.0)
+        ticks = [0.0, 0.01, 0.02]
+        for t in ticks:
+            joints, odom = state_messages(kuavo, plan.q[0], t)
+            joints_pub.publish(joints)
+            odom_pub.publish(odom)
+        deadline = time.monotonic() + 90.0
+        while len(plans) < len(ticks) and time.monotonic() < deadline:
+            graph.check_alive()
+            graph.spin(0.2)
+        graph.spin(1.0)
+    assert len(plans) == len(ticks), "\n".join(graph.output["mpc_node"][-20:])
+    decoded = [reference_codec.decode_channels(m) for m in plans]
+    assert [meta["reused"] for _, meta in decoded] == ["0", "1", "1"]  # the cold first solve has nothing to reuse
+    first, second = decoded[0][0], decoded[1][0]
+    np.testing.assert_array_equal(second["r"][:-1], first["r"][1:])  # shifted by one knot
+    last = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    assert last["late"] == "2" and last["reused"] == "2", last

@@ -9,6 +9,10 @@ Without a plan the reference is "stand where you are".
 
 A failed solve, or one whose result is not finite, re-publishes the previous plan shifted
 by one knot and counts it in /diagnostics; without a previous plan nothing is published.
+With ``deadline`` > 0 (realtime use), a solve that took longer than that [s, wall] is
+*late*: the previous plan shifted is published instead (``reused=1`` in the plan's
+metadata, ``late`` and ``reused`` counted in /diagnostics), and the late solution stays the
+warm start of the next tick. Lockstep runs leave ``deadline`` at 0: the sim waits.
 /mpc/plan uses the encoding of :mod:`cdm_planner.reference_codec` with the channels
 t, stance, r, rd, h, L, rho, f.
 """
@@ -50,6 +54,9 @@ class MpcNode(Node):
         self.period = float(self.declare_parameter("period", 0.01, ro).value)
         self.iterations = int(self.declare_parameter("max_iterations", 1, ro).value)
         self.cold_iterations = int(self.declare_parameter("cold_iterations", 10, ro).value)
+        self.deadline = float(self.declare_parameter("deadline", 0.0, ro).value)
+        if not (math.isfinite(self.deadline) and self.deadline >= 0.0):
+            raise ValueError(f"deadline must be >= 0 s (0: none), got {self.deadline}")
         self.config = MpcConfig(inertia=InertiaModelConfig(model=model))
         if abs(self.period - self.config.dt) > 1e-12:
             raise ValueError(f"period must equal the MPC knot spacing {self.config.dt} s, got {self.period}")
@@ -64,7 +71,7 @@ class MpcNode(Node):
         self.previous: MpcSolution | None = None
         self.previous_plan_id = None
         self.standing: MpcReference | None = None
-        self.counts = {"solves": 0, "failed": 0, "reused": 0, "rejected": 0}
+        self.counts = {"solves": 0, "failed": 0, "late": 0, "reused": 0, "rejected": 0}
         self.last_solve_ms = float("nan")
         self.pub = self.create_publisher(Float64MultiArray, "/mpc/plan", STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -139,12 +146,25 @@ class MpcNode(Node):
             self.reasons.warn("solve", str(exc))
             if self.previous is None:
                 return
-            solution = self.previous.shifted()
-            self.counts["reused"] += 1
+            self._publish_reused(t, reference)
+            return
+        if warm and self.deadline > 0.0 and solution.stats["wall_time_s"] > self.deadline:
+            # Late: the consumers get the previous plan shifted (its timing is known); the new
+            # solution, from the newer state, is still the next tick's warm start.
+            self.counts["late"] += 1
+            self.reasons.warn("solve", f"late: {self.last_solve_ms:.1f} ms > deadline {self.deadline * 1e3:.1f} ms")
+            self._publish_reused(t, reference)
+            self.previous = solution
+            return
         self.previous, self.previous_plan_id = solution, self.plan_id
-        self.pub.publish(self._encode(t, solution, reference))
+        self.pub.publish(self._encode(t, solution, reference, reused=False))
 
-    def _encode(self, t: float, solution: MpcSolution, reference: MpcReference) -> Float64MultiArray:
+    def _publish_reused(self, t: float, reference: MpcReference) -> None:
+        self.previous = self.previous.shifted()
+        self.counts["reused"] += 1
+        self.pub.publish(self._encode(t, self.previous, reference, reused=True))
+
+    def _encode(self, t: float, solution: MpcSolution, reference: MpcReference, reused: bool) -> Float64MultiArray:
         n = solution.x.shape[0]
         f = np.einsum("ij,kpj->kpi", self.mpc.dynamics.edges, solution.beta)
         f = np.vstack([f, f[-1:]])  # inputs live on intervals: hold the last for knot N
@@ -165,6 +185,7 @@ class MpcNode(Node):
             "jump_id": self.plan_id if self.plan_id is not None else 0,
             "inertia_model": self.config.inertia.model,
             "iterations": solution.stats.get("iterations", 0),
+            "reused": int(reused),
         }
         return reference_codec.encode_channels(channels, meta)
 
