@@ -37,6 +37,8 @@ Cost (7), with weights (the paper gives none; they make the terms comparable):
 
 from __future__ import annotations
 
+import math
+
 import time
 from dataclasses import dataclass, field
 
@@ -61,6 +63,12 @@ class PlannerConfig:
         friction: μ of the pyramids.
         torque_fraction: c of the torque limits, |τ| ≤ c τ_max (margin for the controllers' feedback).
         w_force, w_acc, w_hdot, w_qdot, w_posture: cost weights of Eq. (7).
+        w_force_rate: weight of Σ_k ‖f_k − f_{k−1}‖² [1/N²] (0: off).
+        max_vertical_acceleration: bound on the CoM's upward acceleration r̈_z [m/s²] (inf: off).
+            Without it IPOPT puts the whole launch into one 50 ms knot (3.4 m g with straight
+            legs: the CoM rises 2.5 cm while its velocity jumps to 1.2 m/s), an artefact of the
+            knot spacing no whole-body controller can reproduce; 12 m/s² (total force ≤ 2.2 m g)
+            makes it crouch and push over 150 ms, and land over 150 ms.
         max_iter, tol: IPOPT options.
     """
 
@@ -74,6 +82,8 @@ class PlannerConfig:
     w_hdot: float = 1e-2
     w_qdot: float = 1e-1
     w_posture: float = 1.0
+    w_force_rate: float = 0.0
+    max_vertical_acceleration: float = 12.0
     max_iter: int = 500
     tol: float = 1e-8
 
@@ -193,6 +203,8 @@ class KinodynamicPlanner:
             torque = sum(ca.cross(rho[i] - R_[:, k], f[i]) for i in range(4))
             opti.subject_to(HD[:, k] == torque)  # (6a)
             opti.subject_to(self.mass * RDD[:, k] == sum(f) + self.mass * g)  # (6b) with gravity
+            if math.isfinite(c.max_vertical_acceleration):
+                opti.subject_to(RDD[2, k] <= c.max_vertical_acceleration)
             opti.subject_to(opti.bounded(0.0, B[:, k], c.f_max / weight if S[k] else 0.0))  # (6d), flight: f = 0
             for i in range(4):
                 if S[k]:
@@ -215,6 +227,8 @@ class KinodynamicPlanner:
             cost += c.w_force * sum(ca.sumsqr(fi) for fi in f) + c.w_acc * ca.sumsqr(RDD[:, k])
             cost += c.w_hdot * ca.sumsqr(HD[:, k]) + c.w_qdot * ca.sumsqr(v)
             cost += c.w_posture * ca.sumsqr(q[joints] - q_star[joints])
+            if k > 0 and c.w_force_rate > 0.0:
+                cost += c.w_force_rate * weight**2 * ca.sumsqr(B[:, k] - B[:, k - 1])
             if k == N:
                 break
             # Integration.

@@ -120,6 +120,7 @@ class _CmikBase:
         self.W_qdot = np.array([c.w_qdot_base] * 6 + [c.w_qdot_joint] * (self.model.nv - 6))
         self.q: np.ndarray | None = None
         self.v = np.zeros(self.model.nv)
+        self.softened = 0  # ticks where Eq. (19)'s foot constraint was softened near a singularity
 
     def reset(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Start from configuration q (e.g. the estimated robot state)."""
@@ -186,13 +187,26 @@ class SimplifiedCmik(_CmikBase):
         return P @ kin.J_W_contacts, P @ rhs.reshape(12)
 
     def velocity(self, target: CentroidalTarget) -> np.ndarray:
-        """q̇ of Eq. (19) at the IK's current configuration."""
+        """q̇ of Eq. (19) at the IK's current configuration.
+
+        Near a leg singularity (a straight knee) the hard foot constraint asks for unbounded
+        joint rates; when the exact solution exceeds ``max_joint_rate``, the constraint becomes
+        a weighted term (``w_foot_soft``) with damping, which stays bounded.
+        """
         self.kin.update(self.q)
         A = self.kin.A_G
         H = self.momentum_target(target)
         AtW = A.T * self.W_cm
         C, d = self.foot_constraint(target)
-        return _solve_kkt(AtW @ A + np.diag(self.W_qdot), AtW @ H, C, d)
+        Q, g = AtW @ A + np.diag(self.W_qdot), AtW @ H
+        v = _solve_kkt(Q, g, C, d)
+        c = self.config
+        if np.abs(v[6:]).max() <= c.max_joint_rate:
+            return v
+        self.softened += 1
+        w = c.w_foot_soft
+        damping = np.diag(np.full(v.size, c.singular_damping))
+        return np.linalg.solve(Q + w * C.T @ C + damping, g + w * C.T @ d)
 
     def step(self, target: CentroidalTarget, dt: float) -> IkReference:
         """Solve Eq. (19) and integrate: q ← q ⊕ q̇ Δt."""

@@ -52,6 +52,9 @@ class CmikConfig:
         w_qdot_joint: W_q̇ on the joint rates (regularisation).
         w_posture_joint: W_q of Eq. (18) on the joint angles.
         w_posture_tilt: W_q of Eq. (18) on the torso roll/pitch.
+        max_joint_rate: Eq. (19) solutions with a faster joint are treated as singular [rad/s].
+        w_foot_soft: weight of the foot constraint when it is softened near a singularity.
+        singular_damping: damping added then (on every q̇ component).
         instantaneous_iterations: Gauss–Newton iterations of Eq. (18) per control tick.
         instantaneous_tolerance: stop Eq. (18) when the constraint residual is below [m].
     """
@@ -65,6 +68,9 @@ class CmikConfig:
     w_qdot_joint: float = 1e-6
     w_posture_joint: float = 1e-3
     w_posture_tilt: float = 1e-3
+    max_joint_rate: float = 25.0
+    w_foot_soft: float = 1e3
+    singular_damping: float = 1e-2
     instantaneous_iterations: int = 3
     instantaneous_tolerance: float = 1e-9
 
@@ -97,6 +103,7 @@ class WbcConfig:
         w_foot: weight of a swing foot's heel/toe task (5 rows per foot).
         w_joint: weight of the joint posture task (10 rows), the IK reference.
         w_force: regularisation of the contact forces around the previous tick's [1/N²].
+        w_force_plan: weight pulling the contact forces toward the MPC's, when given [1/N²].
         kp_torso_position: [1/s²].
         kd_torso_position: [1/s].
         kp_torso_orientation: [1/s²].
@@ -120,6 +127,7 @@ class WbcConfig:
     w_foot: float = 10.0
     w_joint: float = 1.0
     w_force: float = 1e-6
+    w_force_plan: float = 1e-3
     kp_torso_position: float = 100.0
     kd_torso_position: float = 20.0
     kp_torso_orientation: float = 200.0

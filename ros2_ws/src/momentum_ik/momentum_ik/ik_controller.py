@@ -35,12 +35,19 @@ class IkStep:
         q, v: whole-body reference (Pinocchio order).
         stance: heel/toe points in stance (4,) bool.
         mode: "plan" or "hold".
+        f_W: the plan's contact forces at t (4, 3) [N], None in hold mode or without them.
+        a: reference acceleration (16,): the difference of consecutive reference velocities,
+            except on the tick a new plan replaced the previous one, where the previous
+            acceleration is held (the switch steps q̇ by the MPC's prediction error, and
+            differentiating that step gave torque spikes every 10 ms).
     """
 
     q: np.ndarray
     v: np.ndarray
     stance: np.ndarray
     mode: str
+    f_W: np.ndarray | None = None
+    a: np.ndarray | None = None
 
 
 def level_rotation(R_WB: np.ndarray) -> np.ndarray:
@@ -72,6 +79,9 @@ class CentroidalIkController:
         self.hold: CentroidalTarget | None = None
         self.R_star: np.ndarray | None = None
         self.mode = "hold"
+        self._last_plan: MpcPlan | None = None
+        self._v_previous: np.ndarray | None = None
+        self._a_previous = np.zeros(kuavo.pin_model.nv)
 
     @property
     def initialised(self) -> bool:
@@ -84,6 +94,7 @@ class CentroidalIkController:
         self.R_star = level_rotation(self.measured.R_WB)
         self.hold = self._hold_target()
         self.mode = "hold"
+        self._last_plan, self._v_previous = None, None
 
     def _hold_target(self) -> CentroidalTarget:
         m = self.measured
@@ -96,29 +107,59 @@ class CentroidalIkController:
             R_W_torso_nominal=self.R_star,
         )
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray, plan: MpcPlan | None, dt: float) -> IkStep:
-        """One tick at time t [s] with measured (q, v); raises the CMIK's errors (nothing changes then)."""
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        plan: MpcPlan | None,
+        dt: float,
+        stance_override: np.ndarray | None = None,
+    ) -> IkStep:
+        """One tick at time t [s] with measured (q, v); raises the CMIK's errors (nothing changes then).
+
+        ``stance_override`` (4 bools), the supervisor's measured-contact decision, replaces the
+        plan's schedule: a foot the plan still has on the ground after a measured takeoff gets
+        the landing law; a foot down before the plan expects it is held where it is.
+        """
         if not self.initialised:
             self.reset(q)
         self.measured.update(q)
         usable = plan is not None and 0.0 <= t - plan.state_stamp <= self.plan_timeout
+        f_W = None
         if usable:
-            target, stance = self._plan_target(plan, t, v)
+            target, stance, f_W = self._plan_target(plan, t, v, stance_override)
             mode = "plan"
         else:
             if self.mode != "hold":  # entering hold: stand where the robot is now
                 self.hold = self._hold_target()
             target, stance, mode = self.hold, np.ones(4, dtype=bool), "hold"
         ref = self.ik.step(target, dt)
+        switched = usable and plan is not self._last_plan and self._last_plan is not None
+        if self._v_previous is None or mode != self.mode:
+            a = np.zeros_like(ref.v)
+        elif switched:
+            a = self._a_previous
+        else:
+            a = (ref.v - self._v_previous) / dt
+        self._v_previous, self._a_previous = ref.v, a
+        self._last_plan = plan if usable else None
         self.mode = mode
-        return IkStep(q=ref.q, v=ref.v, stance=stance, mode=mode)
+        return IkStep(q=ref.q, v=ref.v, stance=stance, mode=mode, f_W=f_W, a=a)
 
-    def _plan_target(self, plan: MpcPlan, t: float, v: np.ndarray) -> tuple[CentroidalTarget, np.ndarray]:
+    def _plan_target(
+        self, plan: MpcPlan, t: float, v: np.ndarray, stance_override: np.ndarray | None
+    ) -> tuple[CentroidalTarget, np.ndarray, np.ndarray | None]:
         s = plan.sample(t)
         contacts, contact_rates = s.p_W_contacts.copy(), s.v_W_contacts.copy()
-        stance = s.stance.copy()
+        stance = s.stance.copy() if stance_override is None else np.asarray(stance_override, dtype=bool).copy()
         for h, toe in FEET:  # a foot is in stance if either of its points is
             stance[[h, toe]] = bool(stance[h] or stance[toe])
+        early = stance & ~s.stance  # down before the plan expects it: hold the IK's foot there
+        if early.any():
+            self.ik.kin.update(self.ik.q)
+            contacts[early] = self.ik.kin.p_W_contacts[early]
+            contact_rates[early] = 0.0
         if not np.all(stance):
             m = self.measured
             H = m.A_G @ v
@@ -132,8 +173,13 @@ class CentroidalIkController:
                 p_W_contacts_mpc=s.p_W_contacts,
                 v_W_contacts_mpc=s.v_W_contacts,
             )
+            # Eq. (22) places the feet relative to the estimated CoM; the IK realises that leg
+            # vector ρ^des − r^est at its own CoM, so the legs get the commanded length and
+            # direction even while the IK's CoM lags the estimate (it tracks r^mpc at k_r).
+            self.ik.kin.update(self.ik.q)
+            offset = self.ik.kin.p_W_com - m.p_W_com
             swing = ~stance
-            contacts[swing] = landing.p_W_contacts[swing]
+            contacts[swing] = landing.p_W_contacts[swing] + offset
             contact_rates[swing] = landing.v_W_contacts[swing]
         target = CentroidalTarget(
             p_W_com=s.p_W_com,
@@ -143,4 +189,4 @@ class CentroidalIkController:
             v_W_contacts=contact_rates,
             R_W_torso_nominal=self.R_star,
         )
-        return target, stance
+        return target, stance, s.f_W_contacts

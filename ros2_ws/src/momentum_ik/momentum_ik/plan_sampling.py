@@ -26,6 +26,8 @@ class PlanSample:
         p_W_com, v_W_com, h: r, ṙ, h (3,) each.
         p_W_contacts, v_W_contacts: ρ, ρ̇ (4, 3).
         stance: contact schedule of the interval holding the instant (4,) bool.
+        f_W_contacts: the planned contact forces of that interval (4, 3) [N], or None if the
+            plan has no ``f`` channel.
     """
 
     p_W_com: np.ndarray
@@ -34,6 +36,7 @@ class PlanSample:
     p_W_contacts: np.ndarray
     v_W_contacts: np.ndarray
     stance: np.ndarray
+    f_W_contacts: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class MpcPlan:
     h: np.ndarray  # (K, 3)
     rho: np.ndarray  # (K, 4, 3)
     state_stamp: float  # time of the state the MPC solved from [s]
+    f: np.ndarray | None = None  # (K, 4, 3) contact forces, piecewise constant over the knot intervals
 
     @classmethod
     def from_channels(cls, channels: dict[str, np.ndarray], meta: dict[str, str]) -> MpcPlan:
@@ -63,7 +67,10 @@ class MpcPlan:
             state_stamp = float(meta.get("state_stamp", t_start))
         except (KeyError, ValueError) as exc:
             raise PlanRejected(f"plan metadata lacks a numeric t_start/state_stamp: {exc}") from exc
-        values = np.concatenate([channels[n].ravel() for n in REQUIRED] + [[t_start, state_stamp]])
+        optional = ["f"] if "f" in channels else []
+        if optional and channels["f"].shape[1] != 12:
+            raise PlanRejected(f"plan channel f has width {channels['f'].shape[1]}, expected 12")
+        values = np.concatenate([channels[n].ravel() for n in [*REQUIRED, *optional]] + [[t_start, state_stamp]])
         if not np.all(np.isfinite(values)):
             raise PlanRejected("plan has non-finite values")
         t = t_start + channels["t"][:, 0]
@@ -77,6 +84,7 @@ class MpcPlan:
             h=channels["h"],
             rho=channels["rho"].reshape(-1, 4, 3),
             state_stamp=state_stamp,
+            f=channels["f"].reshape(-1, 4, 3) if optional else None,
         )
 
     def sample(self, t: float) -> PlanSample:
@@ -96,4 +104,5 @@ class MpcPlan:
             p_W_contacts=lerp(self.rho),
             v_W_contacts=(self.rho[i + 1] - self.rho[i]) / span,
             stance=self.stance[i].copy(),
+            f_W_contacts=None if self.f is None else self.f[i].copy(),
         )

@@ -5,13 +5,14 @@ generalised acceleration and the world-frame forces at the four heel/toe points;
 torques are eliminated through the actuated rows of Eq. (1) and recovered afterwards::
 
     min_x  w_torso ‖q̈_base − a_torso‖² + w_joint ‖q̈_joints − a_joints‖²
-           + Σ_swing feet w_foot ‖P (J q̈ + J̇ q̇) − P a_foot‖² + w_force ‖f − f_previous‖²
+           + Σ_swing feet w_foot ‖P (J q̈ + J̇ q̇) − P a_foot‖² + w_f ‖f − f_ref‖²
     s.t.   M_b q̈ + b_b = J_bᵀ f                       floating-base rows of Eq. (1)
            P (J q̈ + J̇ q̇) = 0                          stance feet (heel and toe)
            −τ_max ≤ M_a q̈ + b_a − J_aᵀ f ≤ τ_max       actuated rows, Table I limits
            |f_x|, |f_y| ≤ μ f_z,  0 ≤ f_z ≤ f_max      stance points;  f = 0 otherwise
 
-with M, b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``), P the independent
+with f_ref the MPC's forces when the reference carries them (w_f = ``w_force_plan``: the
+launch's feedforward), else the previous tick's (w_f = ``w_force``), and M, b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``), P the independent
 heel/toe rows of :mod:`momentum_ik.kinematics`, and task accelerations
 ``a = a_ref + k_p e + k_d ė`` toward the IK reference (the reference acceleration is the
 difference of consecutive reference velocities). The torso task is written in base_link
@@ -64,12 +65,15 @@ class WbcReference:
         a: reference acceleration (16,), e.g. (v_k − v_{k−1})/Δt.
         stance: which heel/toe points are in stance (4,) bool; a foot counts as in stance
             when either of its points is.
+        f_W: the MPC's contact forces (4, 3) [N] to regularise toward (weight
+            ``w_force_plan``), or None: regularise toward the previous tick's forces.
     """
 
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray
     stance: np.ndarray
+    f_W: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -282,8 +286,11 @@ class WholeBodyController:
         # Force regularisation around the previous tick's forces (first tick: the static share
         # m g per stance point): it fixes the distribution the tasks leave free and, unlike a
         # pull toward zero or any fixed split, biases no steady state.
-        H[range(nv, n), range(nv, n)] = c.w_force
-        if mode.points:
+        if mode.points and ref.f_W is not None:  # the MPC's forces: the feedforward of the launch
+            H[range(nv, n), range(nv, n)] = c.w_force_plan
+            g[nv:] = -c.w_force_plan * np.asarray(ref.f_W, dtype=float)[mode.points].reshape(-1)
+        elif mode.points:
+            H[range(nv, n), range(nv, n)] = c.w_force
             if mode.f_previous is None:
                 mode.f_previous = np.tile([0.0, 0.0, self.weight / len(mode.points)], len(mode.points))
             g[nv:] = -c.w_force * mode.f_previous
@@ -311,6 +318,8 @@ class WholeBodyController:
             "reference a": (np.asarray(ref.a), (self.nv,)),
             "stance": (np.asarray(ref.stance, dtype=float), (NC,)),
         }
+        if ref.f_W is not None:
+            checks["reference f_W"] = (np.asarray(ref.f_W, dtype=float), (NC, 3))
         for name, (value, shape) in checks.items():
             if value.shape != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {value.shape}")
