@@ -38,7 +38,6 @@ Cost (7), with weights (the paper gives none; they make the terms comparable):
 from __future__ import annotations
 
 import math
-
 import time
 from dataclasses import dataclass, field
 

@@ -12,10 +12,10 @@ torques are eliminated through the actuated rows of Eq. (1) and recovered afterw
            |f_x|, |f_y| ≤ μ f_z,  0 ≤ f_z ≤ f_max      stance points;  f = 0 otherwise
 
 with f_ref the MPC's forces when the reference carries them (w_f = ``w_force_plan``: the
-launch's feedforward), else the previous tick's (w_f = ``w_force``), and M, b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``), P the independent
-heel/toe rows of :mod:`momentum_ik.kinematics`, and task accelerations
-``a = a_ref + k_p e + k_d ė`` toward the IK reference (the reference acceleration is the
-difference of consecutive reference velocities). The torso task is written in base_link
+feedforward of launch and landing), else the previous tick's (w_f = ``w_force``); M and
+b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``); P the independent heel/toe rows
+of :mod:`momentum_ik.kinematics`; task accelerations ``a = a_ref + k_p e + k_d ė`` toward
+the IK reference (a_ref: the difference of consecutive reference velocities). The torso task is written in base_link
 coordinates, like Pinocchio's free-flyer q̈.
 
 Momentum conservation in flight ([36]): with no contact force, the floating-base rows read
