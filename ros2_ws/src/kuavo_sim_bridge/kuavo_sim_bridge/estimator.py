@@ -3,15 +3,19 @@
 The filter follows the linear KF used by legged_control / MIT Cheetah:
 
 * orientation R_WB and angular velocity ω_B come straight from the IMU (its
-  frame is aligned with base_link);
-* the state x = [p_W_base, v_W_base, p_W_c1 … p_W_c4] (18) holds the base
-  position and velocity and the four heel/toe contact points;
+  frame is aligned with base_link; it sits at p_B_imu in base_link);
+* the state x = [p_W_imu, v_W_imu, p_W_c1 … p_W_c4] (18) holds the IMU's position
+  and velocity and the four heel/toe contact points. Filtering the IMU point,
+  not the base origin, makes the accelerometer's prediction exact: the base's
+  acceleration would need ω̇ × r + ω × (ω × r), and ω̇ reaches 50 rad/s² at
+  launch and touchdown (ignoring it put 0.5 m/s errors on the velocity);
 * prediction: p += v dt, v += (R_WB a_I + g) dt (a_I the accelerometer's specific
   force), contact points constant; a point not in stance gets a huge process
   noise, so the filter forgets it and, in flight, propagates ballistically;
-* measurements for each stance point i: p_W_ci − p = R_WB p_B_ci(q) (leg
-  kinematics), ṗ_W_ci = 0 ⇒ v = −(ω_W × R_WB p_B_ci + R_WB J_B_ci(q) q̇), and
-  the flat-ground height p_W_ci,z = 0.
+* measurements for each stance point i, with r_i = R_WB (p_B_ci(q) − p_B_imu):
+  p_W_ci − p = r_i (leg kinematics), ṗ_W_ci = 0 ⇒ v = −(ω_W × r_i + R_WB J_B_ci(q) q̇),
+  and the flat-ground height p_W_ci,z = 0;
+* output: p_W_base = p − R_WB p_B_imu, v_W_base = v − ω_W × R_WB p_B_imu.
 
 Contact is the foot sensing's decision (both points of a foot share it); the
 estimator never reads ground truth.
@@ -88,6 +92,10 @@ class BaseEstimator:
         self._q[0:3] = 0.0
         self._q[3:7] = (0.0, 0.0, 0.0, 1.0)
         self.initialized = False
+        imu = self.kuavo.mj_model.site(self.kuavo.imu_site_id)
+        if self.kuavo.mj_model.site_bodyid[self.kuavo.imu_site_id] != self.kuavo.base_body_id:
+            raise ValueError("the IMU site must sit on base_link")
+        self.p_B_imu = np.array(imu.pos, dtype=float)
         self.x = np.zeros(18)
         self.P = np.eye(18)
         self._q_cache: dict = {}
@@ -113,9 +121,10 @@ class BaseEstimator:
         p_W_rel = p_B @ R_WB.T
         height = -float(np.min(p_W_rel[:, 2]))
         self.x = np.zeros(18)
-        self.x[0:3] = (p_W_base_xy[0], p_W_base_xy[1], height)
+        p_W_base = np.array([p_W_base_xy[0], p_W_base_xy[1], height])
+        self.x[0:3] = p_W_base + R_WB @ self.p_B_imu
         for i in range(self.N_POINTS):
-            self.x[6 + 3 * i : 9 + 3 * i] = self.x[0:3] + p_W_rel[i]
+            self.x[6 + 3 * i : 9 + 3 * i] = p_W_base + p_W_rel[i]
         self.P = np.diag([1e-4] * 3 + [1e-2] * 3 + [1e-4] * 12)
         self.initialized = True
 
@@ -145,7 +154,7 @@ class BaseEstimator:
             for i in (i for i, stance in enumerate(mask) if stance):
                 ci = 6 + 3 * i
                 H = np.zeros((7, 18))
-                H[0:3, 0:3] = -np.eye(3)  # p_ci − p = R p_B_ci
+                H[0:3, 0:3] = -np.eye(3)  # p_ci − p = R (p_B_ci − p_B_imu)
                 H[0:3, ci : ci + 3] = np.eye(3)
                 H[3:6, 3:6] = np.eye(3)  # v = −(ω × r + R J q̇)
                 H[6, ci + 2] = 1.0  # p_ci,z = 0 (flat ground)
@@ -200,7 +209,7 @@ class BaseEstimator:
         # Correct with every stance point: relative position, zero velocity, ground height.
         if any(mask):
             p_B, J_B = self._leg_kinematics(np.asarray(joint_position, dtype=float))
-            r_W = p_B @ R_WB.T  # (4, 3)
+            r_W = (p_B - self.p_B_imu) @ R_WB.T  # (4, 3) IMU → contact point
             v_rel_W = (J_B @ np.asarray(joint_velocity, dtype=float)) @ R_WB.T  # (4, 3)
             v_meas = -(_cross_rows(omega_W, r_W) + v_rel_W)
             active = np.flatnonzero(contact)
@@ -211,9 +220,12 @@ class BaseEstimator:
             self.x = self.x + K @ (y - H @ self.x)
             self.P = self.P - K @ H @ self.P
             self.P = 0.5 * (self.P + self.P.T)
+        r_imu_W = R_WB @ self.p_B_imu
+        w, r = omega_W, r_imu_W
         return BaseState(
-            p_W_base=self.x[0:3].copy(),
-            v_W_base=self.x[3:6].copy(),
+            p_W_base=self.x[0:3] - r_imu_W,
+            v_W_base=self.x[3:6]
+            - np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]]),
             quat_WB_xyzw=quat,
             omega_B=gyro.copy(),
             contact=contact.copy(),
