@@ -54,6 +54,8 @@ class JumpScenario:
     disturbances: torso wrenches.
     ground_truth_state: feed the controllers MuJoCo's state instead of the estimator's
         (a debugging aid; off in every scenario of the paper).
+    duration: stop after this sim time [s] (None: when the last plan and its rest are over).
+    wbc_overrides, cmik_overrides: fields of WbcConfig / CmikConfig to change.
     """
 
     jumps: tuple[str, ...] = ("in_place",)
@@ -66,6 +68,7 @@ class JumpScenario:
     noise: bool = False
     disturbances: tuple[Disturbance, ...] = ()
     ground_truth_state: bool = False
+    duration: float | None = None
     wbc_overrides: dict = field(default_factory=dict)
     cmik_overrides: dict = field(default_factory=dict)
 
@@ -144,8 +147,10 @@ class JumpSupervisor:
             return self.phase
         _, plan, t_start = self.current
         record = self.records[-1]
+        # The plan's ballistic phase starts at its last stance knot (its force acts over the
+        # interval before it, explicit Euler) and ends at the first stance knot after the flight.
         flight_knots = np.flatnonzero(~plan.stance)
-        takeoff_time = t_start + plan.t[flight_knots[0]] if flight_knots.size else np.inf
+        takeoff_time = t_start + plan.t[flight_knots[0] - 1] if flight_knots.size else np.inf
         touchdown_time = t_start + plan.t[flight_knots[-1] + 1] if flight_knots.size else np.inf
         if self.phase == "launch":
             if self._held(not contact.any(), t) and t >= takeoff_time - self.early:
@@ -160,25 +165,37 @@ class JumpSupervisor:
         return self.phase
 
 
-def standing_reference(state, z_stand: float, knots: int) -> MpcReference:
-    """Stand where the robot touched down: CoM above it at the standing height, feet where they are.
+class LandingReference:
+    """Stand up where the robot touched down: the MPC's reference after a measured touchdown.
 
-    After a measured touchdown the MPC tracks this instead of the plan's landing, which
-    assumes the plan's touchdown height and crouch (a lower or earlier landing would otherwise
-    be driven along the plan's rise back to standing and leave the ground again).
+    The CoM rises (or sinks) from its touchdown height to the standing height over ``rise``
+    seconds (a smoothstep, with its velocity), above the touchdown point, feet where they
+    landed, zero momentum. The plan's own landing assumes the plan's touchdown height and
+    crouch; a lower or earlier landing tracked along it was driven back up into the air.
     """
-    n = knots + 1
-    rho = state.rho.copy()
-    rho[:, 2] = 0.0
-    r = np.array([state.r[0], state.r[1], z_stand])
-    return MpcReference(
-        r=np.tile(r, (n, 1)),
-        rd=np.zeros((n, 3)),
-        h=np.zeros((n, 3)),
-        rho=np.tile(rho, (n, 1, 1)),
-        contact=np.ones((n, 4), dtype=bool),
-        L_final=np.array([0.0, 0.0, float(state.L[2])]),
-    )
+
+    def __init__(self, state, t_touchdown: float, z_stand: float, config: MpcConfig, rise: float = 0.6) -> None:
+        self.state, self.t0, self.z_stand, self.config, self.rise = state, t_touchdown, z_stand, config, rise
+        self.rho = state.rho.copy()
+        self.rho[:, 2] = 0.0
+
+    def window(self, t: float) -> MpcReference:
+        c = self.config
+        n = c.knots + 1
+        s = np.clip((t + np.arange(n) * c.dt - self.t0) / self.rise, 0.0, 1.0)
+        z0 = float(self.state.r[2])
+        r = np.tile(self.state.r, (n, 1))
+        r[:, 2] = z0 + (self.z_stand - z0) * (3 * s**2 - 2 * s**3)
+        rd = np.zeros((n, 3))
+        rd[:, 2] = (self.z_stand - z0) * (6 * s - 6 * s**2) / self.rise
+        return MpcReference(
+            r=r,
+            rd=rd,
+            h=np.zeros((n, 3)),
+            rho=np.tile(self.rho, (n, 1, 1)),
+            contact=np.ones((n, 4), dtype=bool),
+            L_final=np.array([0.0, 0.0, float(self.state.L[2])]),
+        )
 
 
 def place_jump(kuavo: KuavoModel, trajectory: Trajectory, q: np.ndarray) -> Trajectory:
@@ -257,17 +274,20 @@ def run_jumps(scenario: JumpScenario, kuavo: KuavoModel | None = None, library: 
         q_place = placed.q[-1].copy()
     supervisor = JumpSupervisor(jumps)
     references: dict[int, PlanReference] = {}
-    landing: MpcReference | None = None
+    landing: LandingReference | None = None
 
     rec = {k: [] for k in ("t", "com", "tilt", "phase", "contact", "sole", "tau", "control")}
     mpc_times, failures, fallen = [], 0, None
     previous: MpcSolution | None = None
     plan: MpcPlan | None = None
-    n_ticks = round(t_next / dt)
+    n_ticks = round((t_next if s.duration is None else s.duration) / dt)
     for tick in range(n_ticks):
         t = tick * dt
         contact = np.array([frame.feet["l_sole"].in_contact, frame.feet["r_sole"].in_contact])
+        previous_phase = supervisor.phase
         phase = supervisor.update(t, contact, adapter.state(q, v).r)  # estimated CoM
+        if phase != previous_phase and phase in ("flight", "landing"):
+            ik.resync(q, v)
         if supervisor.current is not None and tick % mpc_every == 0:
             key = id(supervisor.current[1])
             if key not in references:
@@ -278,8 +298,9 @@ def run_jumps(scenario: JumpScenario, kuavo: KuavoModel | None = None, library: 
             state = adapter.state(q, v)
             if phase == "landing":
                 if landing is None:
-                    landing = standing_reference(state, float(supervisor.current[1].r[-1, 2]), config.knots)
-                window = landing
+                    z_stand = float(supervisor.current[1].r[-1, 2])
+                    landing = LandingReference(state, t, z_stand, config)
+                window = landing.window(t)
             else:
                 landing = None
                 window = references[key].window(t - supervisor.shift)

@@ -10,7 +10,7 @@ ik_node:
     cmik:
       k_rho: 10.0          # Table II
       k_r: 10.0            # Table II
-      k_R: 1.0             # Table II
+      k_R: 10.0            # Table II: 1 (see momentum_ik.config.CmikConfig)
     landing:
       kp_xi: 0.1           # Table II
       kd_xi: 0.03

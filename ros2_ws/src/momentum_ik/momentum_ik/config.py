@@ -45,7 +45,9 @@ class CmikConfig:
         k_rho: foot-point feedback gain of Eq. (20) [1/s] (Table II: 10).
         k_r: CoM feedback gain of Eq. (21) [1/s] (Table II: 10); applied as m·k_r·Δr so it is
             a CoM-velocity correction (see :mod:`momentum_ik.cmik`).
-        k_R: torso-orientation feedback gain of Eq. (21) [N·m·s] (Table II: 1).
+        k_R: torso-orientation feedback gain of Eq. (21) [N·m·s]. Table II gives 1; with our
+            reading of Eq. (21) (an angle in rad added to h in N·m·s) the torso pitched 4.4°
+            during the in-place launch with 1 and 0.6° with 10, so the default is 10.
         w_linear_momentum: W_cm on the linear-momentum rows [1/(kg·m/s)²].
         w_angular_momentum: W_cm on the angular-momentum rows [1/(N·m·s)²].
         w_qdot_base: W_q̇ on the base twist (regularisation).
@@ -61,7 +63,7 @@ class CmikConfig:
 
     k_rho: float = 10.0
     k_r: float = 10.0
-    k_R: float = 1.0
+    k_R: float = 10.0
     w_linear_momentum: float = 1.0
     w_angular_momentum: float = 1.0
     w_qdot_base: float = 1e-6
@@ -104,6 +106,8 @@ class WbcConfig:
         w_joint: weight of the joint posture task (10 rows), the IK reference.
         w_force: regularisation of the contact forces around the previous tick's [1/N²].
         w_force_plan: weight pulling the contact forces toward the MPC's, when given [1/N²].
+            1e-3 let the torso and joint tasks shift the launch's load onto the heels (the toes
+            lifted); 0.1 follows the MPC's forces to a few N.
         kp_torso_position: [1/s²].
         kd_torso_position: [1/s].
         kp_torso_orientation: [1/s²].
@@ -127,7 +131,7 @@ class WbcConfig:
     w_foot: float = 10.0
     w_joint: float = 1.0
     w_force: float = 1e-6
-    w_force_plan: float = 1e-3
+    w_force_plan: float = 0.1
     kp_torso_position: float = 100.0
     kd_torso_position: float = 20.0
     kp_torso_orientation: float = 200.0

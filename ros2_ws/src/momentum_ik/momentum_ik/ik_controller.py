@@ -96,6 +96,13 @@ class CentroidalIkController:
         self.mode = "hold"
         self._last_plan, self._v_previous = None, None
 
+    def resync(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Put the IK's own configuration back on the measured one (the supervisor calls this at
+        takeoff and touchdown: the IK integrates open loop in between, and an impact or a
+        launch that differs from the plan leaves it elsewhere than the robot)."""
+        self.ik.reset(q, v)
+        self._v_previous = None
+
     def _hold_target(self) -> CentroidalTarget:
         m = self.measured
         return CentroidalTarget(

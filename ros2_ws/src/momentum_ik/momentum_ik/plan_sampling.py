@@ -87,12 +87,19 @@ class MpcPlan:
             f=channels["f"].reshape(-1, 4, 3) if optional else None,
         )
 
-    def sample(self, t: float) -> PlanSample:
-        """Linear interpolation at t (held at the ends)."""
+    def sample(self, t: float, rate_span: int = 1) -> PlanSample:
+        """Linear interpolation at t (held at the ends).
+
+        ρ̇ is the mean over ``rate_span`` knots from the interval holding t: the MPC's first
+        Δρ moves a foot from where it was measured toward its reference at up to the step
+        bound (3 m/s), and the landing law's derivative terms amplified that one-knot rate
+        into a 1 rad swing of the landing direction.
+        """
         t = float(np.clip(t, self.t[0], self.t[-1]))
         i = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2))
         span = self.t[i + 1] - self.t[i]
         a = (t - self.t[i]) / span
+        j = min(i + max(1, rate_span), self.t.size - 1)
 
         def lerp(x: np.ndarray) -> np.ndarray:
             return (1.0 - a) * x[i] + a * x[i + 1]
@@ -102,7 +109,7 @@ class MpcPlan:
             v_W_com=lerp(self.rd),
             h=lerp(self.h),
             p_W_contacts=lerp(self.rho),
-            v_W_contacts=(self.rho[i + 1] - self.rho[i]) / span,
+            v_W_contacts=(self.rho[j] - self.rho[i]) / (self.t[j] - self.t[i]),
             stance=self.stance[i].copy(),
             f_W_contacts=None if self.f is None else self.f[i].copy(),
         )

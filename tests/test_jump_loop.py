@@ -1,0 +1,43 @@
+"""In-process jumping loop (library plan → CDM-MPC → CMIK + landing → WBC → MuJoCo), in-place jump.
+
+What is asserted is what the loop achieves today: a real launch and flight, detected by the
+supervisor from measured contact, with a level torso during the launch. Landing is *not*
+asserted: the robot falls within 0.5 s of touchdown (see the issue notes and README).
+"""
+
+import numpy as np
+import pytest
+
+from kuavo_bringup.jump_loop import PHASES, JumpScenario, run_jumps
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def trace():
+    return run_jumps(JumpScenario(jumps=("in_place",), duration=1.45))
+
+
+def test_the_robot_launches_and_flies(trace):
+    jump = trace.jumps[0]
+    standing = jump.com_height_before
+    assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s
+    flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
+    assert flight.sum() * 0.002 >= 0.1  # ≥ 0.1 s with both feet in the air (measured 0.118 s)
+    assert trace.p_W_com[:, 2].max() - standing > 0.04  # measured 0.055 m (plan: 0.13 m peak rise)
+    assert trace.sole_height.min(axis=1).max() > 0.02  # both feet off the ground (measured 0.047 m)
+
+
+def test_the_launch_keeps_the_torso_level(trace):
+    launch = trace.phase == PHASES.index("launch")
+    assert launch.sum() > 300
+    assert trace.tilt_deg[launch].max() < 8.0  # measured 5.8°
+    assert trace.wbc_failures < 20
+    assert np.median(trace.mpc_time) > 0  # one real-time iteration every 10 ms
+
+
+def test_same_scenario_same_trace():
+    a = run_jumps(JumpScenario(duration=0.7))
+    b = run_jumps(JumpScenario(duration=0.7))
+    np.testing.assert_array_equal(a.p_W_com, b.p_W_com)
+    np.testing.assert_array_equal(a.tau, b.tau)
