@@ -105,6 +105,9 @@ class FastMpc:
         self.models = [crocoddyl.ActionModelLQR(NX, NU) for _ in range(N)]
         self.terminal_model = crocoddyl.ActionModelLQR(NX, 1)
         self.problem = crocoddyl.ShootingProblem(np.zeros(NX), self.models, self.terminal_model)
+        # One thread: crocoddyl's default (2 here) sums the knots' costs in thread order, which
+        # made two runs of the same jump differ from takeoff on (2.5e-11, then chaotically).
+        self.problem.nthreads = 1
         self.solver = crocoddyl.SolverBoxFDDP(self.problem)
 
     def _reference_args(self, reference: MpcReference):

@@ -163,9 +163,13 @@ class _ModeQp:
             if self.qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
                 return self.qp.results
             self.retries += 1
+        # A fresh start for the first solve (and the retry): "previous result" would otherwise be
+        # whatever memory the new QP holds, which made two runs of one jump differ at takeoff.
+        self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
         self.qp.init(H, g, A, b, C, lower, upper)
         self.initialised = True
         self.qp.solve()
+        self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
         return self.qp.results
 
 
