@@ -24,13 +24,28 @@ def test_ik_and_wbc_nodes_hold_the_robot_through_a_50_newton_push(tmp_path):
     s = r.sim_summary
     assert s["ticks"] == 2500 and not s["fallen"] and s["timeouts"] == 0 and s["disturbances"] == 1, s
     counts = bag_io.counts_rosbags(r.bag)
-    assert counts["/ik/reference"] == 2500 and counts["/joint_commands"] == 2500  # one per tick
+    ik = last_diagnostics(r.bag, "ik_node")
+    wbc = last_diagnostics(r.bag, "wbc_node")
+    assert ik["references"] == "2500" and ik["rejected"] == "0" and ik["failed"] == "0", ik  # one per tick
+    assert wbc["commands"] == "2500" and wbc["qp"] == "2500" and wbc["damping"] == "0", wbc
+    assert counts["/joint_commands"] == 2500
+    assert counts["/ik/reference"] == 2500, counts
     gt = bag_io.odometry_arrays(r.bag, "/ground_truth/odom")
     x = gt["position"][:, 0] - gt["position"][0, 0]
     print(f"\nwbc graph: wall {r.wall_time:.1f} s, RTF {s['rtf']:.2f}, push moved the base {x.max() * 1e3:.1f} mm")
     assert x.max() > 0.004  # the push moved it
     assert abs(x[-500:]).max() < 0.005  # and it is back within 5 mm for the last second
     assert gt["position"][-1, 2] > 0.55
+
+
+def last_diagnostics(bag, node: str) -> dict[str, str]:
+    """The values of the last /diagnostics status a node published into the bag."""
+    found = {}
+    for msg in bag_io.messages(bag, "/diagnostics"):
+        for status in msg.status:
+            if status.name == node:
+                found = {kv.key: kv.value for kv in status.values}
+    return found
 
 
 def state_pair(kuavo, t):
