@@ -85,7 +85,7 @@ class JumpRecord:
     com_apex: float = float("nan")
     foot_clearance: float = 0.0
     distance: float = 0.0
-    landed: bool = False
+    landed: bool = False  # touched down and not fallen before the next jump starts (or the run ends)
 
 
 @dataclass(frozen=True)
@@ -350,7 +350,8 @@ def run_jumps(scenario: JumpScenario, kuavo: KuavoModel | None = None, library: 
             break
     com = np.array(rec["com"])
     t_arr = np.array(rec["t"])
-    for record in supervisor.records:
+    fall_time = float(t_arr[-1]) if fallen is not None else np.inf
+    for n, record in enumerate(supervisor.records):
         air = (t_arr >= (record.takeoff or np.inf)) & (t_arr <= (record.touchdown or -np.inf))
         if air.any():
             record.com_apex = float(com[air, 2].max())
@@ -358,7 +359,9 @@ def run_jumps(scenario: JumpScenario, kuavo: KuavoModel | None = None, library: 
         done = t_arr >= record.t_start
         if done.any():
             record.distance = float(com[done][-1, 0] - com[done][0, 0])
-        record.landed = fallen is None and record.touchdown is not None
+        # Landed: touched down and still up when the next jump starts (or the run ends).
+        until = supervisor.records[n + 1].t_start if n + 1 < len(supervisor.records) else np.inf
+        record.landed = record.touchdown is not None and (fallen is None or fall_time > until)
     return JumpTrace(
         t=t_arr,
         p_W_com=com,

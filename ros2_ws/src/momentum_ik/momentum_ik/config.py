@@ -56,7 +56,9 @@ class CmikConfig:
         w_posture_tilt: W_q of Eq. (18) on the torso roll/pitch.
         max_joint_rate: Eq. (19) solutions with a faster joint are treated as singular [rad/s].
         w_foot_soft: weight of the foot constraint when it is softened near a singularity.
-        singular_damping: damping added then (on every q̇ component).
+        singular_damping: damping added then (on every q̇ component). Measured on the in-place
+            jump (estimator, no noise): 0.01 gave joint rates of 20–60 rad/s in flight and a
+            fall; 0.2 and 0.3 land; 0.5, 1.0 and 3.0 fall.
         instantaneous_iterations: Gauss–Newton iterations of Eq. (18) per control tick.
         instantaneous_tolerance: stop Eq. (18) when the constraint residual is below [m].
     """
@@ -72,7 +74,7 @@ class CmikConfig:
     w_posture_tilt: float = 1e-3
     max_joint_rate: float = 25.0
     w_foot_soft: float = 1e3
-    singular_damping: float = 1e-2
+    singular_damping: float = 0.3
     instantaneous_iterations: int = 3
     instantaneous_tolerance: float = 1e-9
 
