@@ -59,3 +59,19 @@ def test_same_scenario_same_trace():
     standing = a.t < 1.0
     np.testing.assert_array_equal(a.p_W_com[standing], b.p_W_com[standing])
     np.testing.assert_allclose(a.p_W_com, b.p_W_com, atol=1e-5, rtol=0)
+
+
+def test_case1_sweep_smoke(tmp_path):
+    """The Monte Carlo command end to end on one draw (the full sweep is ./kuavo case1-sweep)."""
+    from kuavo_bringup.case1 import draw, main
+
+    d = draw(20.0, seed=0)
+    assert d.axis in ("pitch", "roll") and abs(d.sign) == 1.0 and abs(d.onset - 1.237) <= 0.05
+    assert draw(20.0, seed=0) == d  # the seed fixes the draw
+    assert main(["--seeds", "1", "--magnitudes", "20", "--out", str(tmp_path)]) == 0
+    import json
+
+    result = json.loads((tmp_path / "case1.json").read_text())
+    assert {r["model"] for r in result["runs"]} == {"cdm", "srbm"}
+    assert set(result["success_rate"]) == {"cdm", "srbm"}
+    assert (tmp_path / "case1.png").stat().st_size > 1000

@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
         print(
-            "usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model,plan-library,graph,cmd} [ARGS...]",
+            "usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
             file=sys.stderr,
         )
         return 2
@@ -62,6 +62,10 @@ def main(argv: list[str] | None = None) -> int:
         from kuavo_bringup.ros_cli import cmd_main
 
         return cmd_main(rest)
+    if command == "case1-sweep":
+        from kuavo_bringup.case1 import main as case1_main
+
+        return case1_main(rest)
     if command == "plan-library":
         from cdm_planner.library import main as library_main
 
