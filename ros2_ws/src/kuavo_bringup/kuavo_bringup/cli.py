@@ -39,7 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
         print(
-            "usage: python -m kuavo_bringup.cli {demo,bench,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
+            "usage: python -m kuavo_bringup.cli "
+            "{demo,bench,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
             file=sys.stderr,
         )
         return 2
