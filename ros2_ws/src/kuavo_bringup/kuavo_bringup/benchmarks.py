@@ -366,6 +366,47 @@ def bench_wbc(quick: bool) -> list[BenchResult]:
     return results
 
 
+def bench_loop(quick: bool) -> list[BenchResult]:
+    """Real-time factor of the in-process jumping loop (500 Hz and 1 kHz control) and of the WBC
+    node graph standing in lockstep (the node-graph jump does not exist yet)."""
+    import tempfile
+    from pathlib import Path
+
+    from kuavo_bringup.jump_loop import JumpScenario, run_jumps
+    from kuavo_bringup.ros_scenarios import HoldScenario, run_hold_scenario
+
+    results: list[BenchResult] = []
+    duration = 1.5 if quick else 2.8
+    for rate in (500.0, 1000.0):
+        started = time.perf_counter()
+        trace = run_jumps(JumpScenario(jumps=("in_place",), control_rate_hz=rate, duration=duration))
+        wall = time.perf_counter() - started
+        rtf = float(trace.t[-1] / wall)
+        outcome = "landed" if trace.jumps and trace.jumps[0].landed else "did not land"
+        results.append(
+            BenchResult(
+                name=f"loop.inprocess_rtf_{rate:.0f}hz", unit="x", median=rtf, p99=rtf, n=1, paper=None,
+                reference_median=None,
+                notes=f"in-place jump, {trace.t[-1]:.1f} s sim ({outcome}); "
+                f"MPC {np.median(trace.mpc_time) * 1e3:.1f} ms median per 10 ms, "
+                f"IK+WBC {np.median(trace.control_time) * 1e3:.2f} ms per tick; goal >= 3",
+            )
+        )  # fmt: skip
+    graph_duration = 2.0 if quick else 5.0
+    with tempfile.TemporaryDirectory() as tmp:
+        r = run_hold_scenario(HoldScenario(duration=graph_duration, controller="wbc", record=False), Path(tmp) / "run")
+    rtf = float(r.sim_summary.get("rtf", float("nan")))
+    results.append(
+        BenchResult(
+            name="loop.graph_wbc_standing_rtf_500hz", unit="x", median=rtf, p99=rtf, n=1, paper=None,
+            reference_median=None,
+            notes=f"lockstep graph sim+estimator+ik_node+wbc_node, standing {graph_duration:.0f} s; "
+            "goal >= 1.0 (jumping graph: not built)",
+        )
+    )  # fmt: skip
+    return results
+
+
 BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "model": bench_model,
     "sim": bench_sim,
@@ -373,4 +414,5 @@ BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "mpc": bench_mpc,
     "ik": bench_ik,
     "wbc": bench_wbc,
+    "loop": bench_loop,
 }
