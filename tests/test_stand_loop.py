@@ -19,8 +19,8 @@ def test_stands_five_seconds_with_noisy_sensors():
     trace = run_stand(StandScenario(duration=5.0, noise=True))
     assert not trace.fallen and trace.wbc_failures == 0
     assert len(trace.t) == 2500
-    assert np.linalg.norm(trace.p_W_com - trace.p_W_com[0], axis=1).max() < 0.01  # measured 2.2 mm
-    assert trace.tilt_deg.max() < 1.0  # measured 0.04°
+    assert np.linalg.norm(trace.p_W_com - trace.p_W_com[0], axis=1).max() < 0.01  # measured 2.4 mm
+    assert trace.tilt_deg.max() < 1.0  # measured 0.1°
     assert np.all(np.abs(trace.tau) <= np.array([48, 110, 110, 110, 48] * 2) + 1e-9)
 
 
@@ -30,8 +30,8 @@ def test_recovers_from_a_50_newton_push(force_W):
     trace = run_stand(StandScenario(duration=4.0, disturbances=(push,)))
     assert not trace.fallen and trace.wbc_failures == 0
     moved = np.linalg.norm(trace.p_W_com - trace.p_W_com[0], axis=1).max()
-    assert moved > 0.004  # the push did move the robot (measured 5–11 mm)
-    assert settle_error(trace, after=3.0) < 0.005  # and it came back (measured ≤ 2.8 mm)
+    assert moved > 0.004  # the push did move the robot (measured 5–12 mm)
+    assert settle_error(trace, after=3.0) < 0.005  # and it came back (measured ≤ 3.3 mm)
     assert trace.tilt_deg.max() < 3.0  # measured ≤ 1.03°
 
 
