@@ -41,11 +41,12 @@ def state_messages(kuavo, q, t, position_x=None):
     return joints, odom
 
 
-def test_mpc_node_answers_each_tick_with_a_plan():
+def run_mpc_node(states: list[tuple[float, float | None]], expected: int, overrides: dict | None = None):
+    """mpc_node with the in-place plan as reference, fed (t, base x or None) states; (plans, diagnostics, output)."""
     kuavo = load_kuavo()
     plan = TrajectoryLibrary.load(source_library_dir()).trajectory("in_place")
     plans, diagnostics = [], []
-    with Graph([NodeSpec("mpc_node", "cdm_mpc", "mpc_node")], quiet=True) as graph:
+    with Graph([NodeSpec("mpc_node", "cdm_mpc", "mpc_node", overrides=overrides or {})], quiet=True) as graph:
         graph.subscribe(Float64MultiArray, "/mpc/plan", plans.append)
         graph.subscribe(DiagnosticArray, "/diagnostics", diagnostics.append)
         reference = graph.publisher(Float64MultiArray, "/planner/reference", qos=LATCHED_QOS)
@@ -54,20 +55,24 @@ def test_mpc_node_answers_each_tick_with_a_plan():
         graph.wait_until_up([TopicExpectation("/odom"), TopicExpectation("/joint_states")], timeout=60.0)
         reference.publish(reference_codec.trajectory_to_msg(plan, t_start=0.0, jump_id=1))
         graph.spin(1.0)
-        ticks = [0.0, 0.01, 0.02, 0.03]
-        for t in [*ticks, 0.015]:  # 0.015 s is not an MPC tick: no plan for it
-            joints, odom = state_messages(kuavo, plan.q[0], t)
+        for t, position_x in states:
+            joints, odom = state_messages(kuavo, plan.q[0], t, position_x=position_x)
             joints_pub.publish(joints)
             odom_pub.publish(odom)
-        joints, odom = state_messages(kuavo, plan.q[0], 0.04, position_x=float("nan"))
-        joints_pub.publish(joints)
-        odom_pub.publish(odom)  # non-finite: refused
         deadline = time.monotonic() + 90.0
-        while len(plans) < len(ticks) and time.monotonic() < deadline:
+        while len(plans) < expected and time.monotonic() < deadline:
             graph.check_alive()
             graph.spin(0.2)
         graph.spin(1.0)
-    assert len(plans) == len(ticks), "\n".join(graph.output["mpc_node"][-20:])
+    return plans, diagnostics, graph.output["mpc_node"], plan
+
+
+def test_mpc_node_answers_each_tick_with_a_plan():
+    ticks = [0.0, 0.01, 0.02, 0.03]
+    states = [(t, None) for t in [*ticks, 0.015]]  # 0.015 s is not an MPC tick: no plan for it
+    states.append((0.04, float("nan")))  # non-finite: refused
+    plans, diagnostics, output, plan = run_mpc_node(states, expected=len(ticks))
+    assert len(plans) == len(ticks), "\n".join(output[-20:])
     for msg, t in zip(plans, ticks, strict=True):
         channels, meta = reference_codec.decode_channels(msg)
         assert float(meta["state_stamp"]) == pytest.approx(t) and meta["kind"] == "mpc_plan"
@@ -79,30 +84,10 @@ def test_mpc_node_answers_each_tick_with_a_plan():
 
 
 def test_a_late_solve_publishes_the_previous_plan_shifted_and_counts_it():
-    kuavo = load_kuavo()
-    plan = TrajectoryLibrary.load(source_library_dir()).trajectory("in_place")
-    plans, diagnostics = [], []
-    spec = NodeSpec("mpc_node", "cdm_mpc", "mpc_node", overrides={"deadline": 1e-6})  # every warm solve is late
-    with Graph([spec], quiet=True) as graph:
-        graph.subscribe(Float64MultiArray, "/mpc/plan", plans.append)
-        graph.subscribe(DiagnosticArray, "/diagnostics", diagnostics.append)
-        reference = graph.publisher(Float64MultiArray, "/planner/reference", qos=LATCHED_QOS)
-        joints_pub = graph.publisher(JointState, "/joint_states")
-        odom_pub = graph.publisher(Odometry, "/odom")
-        graph.wait_until_up([TopicExpectation("/odom"), TopicExpectation("/joint_states")], timeout=60.0)
-        reference.publish(reference_codec.trajectory_to_msg(plan, t_start=0.0, jump_id=1))
-        graph.spin(1.0)
-        ticks = [0.0, 0.01, 0.02]
-        for t in ticks:
-            joints, odom = state_messages(kuavo, plan.q[0], t)
-            joints_pub.publish(joints)
-            odom_pub.publish(odom)
-        deadline = time.monotonic() + 90.0
-        while len(plans) < len(ticks) and time.monotonic() < deadline:
-            graph.check_alive()
-            graph.spin(0.2)
-        graph.spin(1.0)
-    assert len(plans) == len(ticks), "\n".join(graph.output["mpc_node"][-20:])
+    ticks = [0.0, 0.01, 0.02]
+    # deadline 1 µs: every warm solve is late
+    plans, diagnostics, output, _ = run_mpc_node([(t, None) for t in ticks], len(ticks), {"deadline": 1e-6})
+    assert len(plans) == len(ticks), "\n".join(output[-20:])
     decoded = [reference_codec.decode_channels(m) for m in plans]
     assert [meta["reused"] for _, meta in decoded] == ["0", "1", "1"]  # the cold first solve has nothing to reuse
     first, second = decoded[0][0], decoded[1][0]

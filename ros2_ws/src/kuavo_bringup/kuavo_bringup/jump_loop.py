@@ -30,11 +30,9 @@ from cdm_mpc.state_adapter import StateAdapter
 from cdm_planner.kinodynamic import Trajectory
 from cdm_planner.library import TrajectoryLibrary
 from cdm_planner.online import place_in_world
-from kuavo_bringup.stand_loop import estimate_to_pin, foot_contacts
+from kuavo_bringup.stand_loop import EstimatedState, make_sim
 from kuavo_description.model import KuavoModel, load_kuavo
-from kuavo_sim_bridge.config import NoiseConfig, SimConfig
-from kuavo_sim_bridge.estimator import BaseEstimator
-from kuavo_sim_bridge.simulation import Disturbance, KuavoSim
+from kuavo_sim_bridge.simulation import Disturbance
 from momentum_ik.ik_controller import CentroidalIkController
 from momentum_ik.plan_sampling import MpcPlan
 from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController
@@ -225,43 +223,24 @@ def run_jumps(scenario: JumpScenario, kuavo: KuavoModel | None = None, library: 
     kuavo = kuavo or load_kuavo()
     library = library or TrajectoryLibrary.load()
     s = scenario
-    sim = KuavoSim(
-        SimConfig(
-            control_rate_hz=s.control_rate_hz,
-            physics_rate_hz=s.physics_rate_hz,
-            seed=s.seed,
-            noise=NoiseConfig(enabled=s.noise),
-        ),
-        kuavo,
-    )
-    for d in s.disturbances:
-        sim.add_disturbance(d)
+    sim = make_sim(kuavo, s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.disturbances)
     dt = 1.0 / s.control_rate_hz
     config = MpcConfig(inertia=InertiaModelConfig(model=s.inertia_model))
     mpc_every = round(config.dt / dt)
     mpc = FastMpc(config, kuavo)
     adapter = StateAdapter(kuavo)
-    estimator = BaseEstimator(kuavo=kuavo)
     ik = CentroidalIkController(kuavo, _config("CmikConfig", s.cmik_overrides))
     wbc = WholeBodyController(kuavo, _config("WbcConfig", s.wbc_overrides))
 
     frame = sim.sense()
-    estimator.reset(frame.joints.position, frame.imu.quat_WI_xyzw)
+    estimated = EstimatedState(kuavo, dt, frame)
 
     def measure(frame):
-        estimate = estimator.update(
-            dt,
-            frame.joints.position,
-            frame.joints.velocity,
-            frame.imu.quat_WI_xyzw,
-            frame.imu.gyro_I,
-            frame.imu.accel_I,
-            foot_contacts(frame),
-        )
+        q, v = estimated.update(frame)  # the estimator runs either way, so traces match
         if s.ground_truth_state:
             d = sim.data
             return kuavo.pin_q_from_mj(d.qpos), kuavo.pin_v_from_mj(d.qpos, d.qvel)
-        return estimate_to_pin(kuavo, estimate, frame)
+        return q, v
 
     q, v = measure(frame)
     # Plans placed where the robot stands now; later jumps start from the same spot (in place)

@@ -19,6 +19,7 @@ from kuavo_sim_bridge.estimator import BaseEstimator
 from kuavo_sim_bridge.simulation import Disturbance, KuavoSim, SensorFrame
 from momentum_ik.cmik import CentroidalTarget, SimplifiedCmik
 from momentum_ik.config import CmikConfig, WbcConfig
+from momentum_ik.ik_controller import level_rotation
 from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController
 
 
@@ -79,50 +80,72 @@ def estimate_to_pin(kuavo: KuavoModel, estimate, frame: SensorFrame) -> tuple[np
 def standing_target(kuavo: KuavoModel, ik: SimplifiedCmik, q: np.ndarray) -> CentroidalTarget:
     """Hold the CoM, the contact points and a level torso (yaw kept) of configuration q."""
     ik.kin.update(q)
-    R = ik.kin.R_WB
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    c, s = np.cos(yaw), np.sin(yaw)
     return CentroidalTarget(
         p_W_com=ik.kin.p_W_com.copy(),
         v_W_com=np.zeros(3),
         h=np.zeros(3),
         p_W_contacts=ik.kin.p_W_contacts.copy(),
         v_W_contacts=np.zeros((4, 3)),
-        R_W_torso_nominal=np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]),
+        R_W_torso_nominal=level_rotation(ik.kin.R_WB),
     )
+
+
+def make_sim(
+    kuavo: KuavoModel,
+    control_rate_hz: float,
+    physics_rate_hz: float,
+    seed: int,
+    noise: bool,
+    disturbances: tuple[Disturbance, ...] = (),
+) -> KuavoSim:
+    """The simulated robot of an in-process loop, with its disturbances scheduled."""
+    sim = KuavoSim(
+        SimConfig(
+            control_rate_hz=control_rate_hz,
+            physics_rate_hz=physics_rate_hz,
+            seed=seed,
+            noise=NoiseConfig(enabled=noise),
+        ),
+        kuavo,
+    )
+    for d in disturbances:
+        sim.add_disturbance(d)
+    return sim
+
+
+class EstimatedState:
+    """The state estimator fed from the sim's sensor frames; Pinocchio (q, v) for the controllers."""
+
+    def __init__(self, kuavo: KuavoModel, dt: float, frame: SensorFrame) -> None:
+        self.kuavo, self.dt = kuavo, dt
+        self.estimator = BaseEstimator(kuavo=kuavo)
+        self.estimator.reset(frame.joints.position, frame.imu.quat_WI_xyzw)
+
+    def update(self, frame: SensorFrame) -> tuple[np.ndarray, np.ndarray]:
+        """One estimator step on the frame (its foot sensing decides contact)."""
+        estimate = self.estimator.update(
+            self.dt,
+            frame.joints.position,
+            frame.joints.velocity,
+            frame.imu.quat_WI_xyzw,
+            frame.imu.gyro_I,
+            frame.imu.accel_I,
+            foot_contacts(frame),
+        )
+        return estimate_to_pin(self.kuavo, estimate, frame)
 
 
 def run_stand(scenario: StandScenario, kuavo: KuavoModel | None = None) -> StandTrace:
     """Run the loop; deterministic for a given scenario."""
     kuavo = kuavo or load_kuavo()
     s = scenario
-    sim = KuavoSim(
-        SimConfig(
-            control_rate_hz=s.control_rate_hz,
-            physics_rate_hz=s.physics_rate_hz,
-            seed=s.seed,
-            noise=NoiseConfig(enabled=s.noise),
-        ),
-        kuavo,
-    )
-    for d in s.disturbances:
-        sim.add_disturbance(d)
+    sim = make_sim(kuavo, s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.disturbances)
     dt = 1.0 / s.control_rate_hz
-    estimator = BaseEstimator(kuavo=kuavo)
     ik = SimplifiedCmik(kuavo, s.cmik)
     wbc = WholeBodyController(kuavo, s.wbc)
     frame = sim.sense()
-    estimator.reset(frame.joints.position, frame.imu.quat_WI_xyzw)
-    estimate = estimator.update(
-        dt,
-        frame.joints.position,
-        frame.joints.velocity,
-        frame.imu.quat_WI_xyzw,
-        frame.imu.gyro_I,
-        frame.imu.accel_I,
-        foot_contacts(frame),
-    )
-    q, v = estimate_to_pin(kuavo, estimate, frame)
+    state = EstimatedState(kuavo, dt, frame)
+    q, v = state.update(frame)
     ik.reset(q)
     target = standing_target(kuavo, ik, q)
     v_ref_prev = np.zeros(kuavo.pin_model.nv)
@@ -132,7 +155,6 @@ def run_stand(scenario: StandScenario, kuavo: KuavoModel | None = None) -> Stand
         started = time.perf_counter()
         ref = ik.step(target, dt)
         ik_done = time.perf_counter()
-        stance = foot_contacts(frame)
         try:
             out = wbc.solve(q, v, WbcReference(ref.q, ref.v, (ref.v - v_ref_prev) / dt, np.ones(4, bool)))
             tau = out.tau
@@ -143,17 +165,7 @@ def run_stand(scenario: StandScenario, kuavo: KuavoModel | None = None) -> Stand
         v_ref_prev = ref.v
         applied = sim.step(tau)
         frame = sim.sense()
-        stance = foot_contacts(frame)
-        estimate = estimator.update(
-            dt,
-            frame.joints.position,
-            frame.joints.velocity,
-            frame.imu.quat_WI_xyzw,
-            frame.imu.gyro_I,
-            frame.imu.accel_I,
-            stance,
-        )
-        q, v = estimate_to_pin(kuavo, estimate, frame)
+        q, v = state.update(frame)
         truth = frame.truth
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)

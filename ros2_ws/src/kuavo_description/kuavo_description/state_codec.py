@@ -6,6 +6,9 @@ message packages only, so it is tested without a graph.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -80,3 +83,41 @@ class StampMatcher:
             del self.pending[min(self.pending)]
             self.dropped += 1
         return None
+
+
+class PendingTicks:
+    """Complete state ticks waiting, in stamp order, for what their consumer needs (lockstep).
+
+    :meth:`add` pairs /odom and /joint_states through a :class:`StampMatcher` and queues a
+    tick once both are in; :meth:`drain` hands queued ticks, oldest first, to ``handle`` as
+    long as ``resolve`` says their input is ready.
+    """
+
+    def __init__(self, keys: tuple[str, ...] = ("odom", "joints"), max_pending: int = 200) -> None:
+        self.matcher = StampMatcher(keys, max_pending)
+        self.waiting: list[tuple[int, float, dict]] = []  # (stamp [ns], arrival [s, wall], messages)
+
+    def add(self, key: str, msg, now: float) -> bool:
+        """Add one message received at wall time ``now``; True when it completed a tick."""
+        complete = self.matcher.add(key, msg)
+        if complete is None:
+            return False
+        self.waiting.append((complete[0], now, complete[1]))
+        self.waiting.sort(key=lambda item: item[0])
+        return True
+
+    def drain(
+        self,
+        resolve: Callable[[int, bool], tuple[Any, bool]],
+        handle: Callable[[int, dict, Any], None],
+        flush_before: float | None = None,
+    ) -> None:
+        """Handle ticks in order. ``resolve(stamp, late)`` → (input, ready); a tick that arrived
+        before ``flush_before`` is *late* (its consumer should stop waiting)."""
+        while self.waiting:
+            stamp, arrived, msgs = self.waiting[0]
+            value, ready = resolve(stamp, flush_before is not None and arrived < flush_before)
+            if not ready:
+                return
+            self.waiting.pop(0)
+            handle(stamp, msgs, value)

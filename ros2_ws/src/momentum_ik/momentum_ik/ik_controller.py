@@ -163,8 +163,9 @@ class CentroidalIkController:
         for h, toe in FEET:  # a foot is in stance if either of its points is
             stance[[h, toe]] = bool(stance[h] or stance[toe])
         early = stance & ~s.stance  # down before the plan expects it: hold the IK's foot there
+        if early.any() or not np.all(stance):
+            self.ik.kin.update(self.ik.q)  # the IK's own kinematics, once for both uses below
         if early.any():
-            self.ik.kin.update(self.ik.q)
             contacts[early] = self.ik.kin.p_W_contacts[early]
             contact_rates[early] = 0.0
         if not np.all(stance):
@@ -183,7 +184,6 @@ class CentroidalIkController:
             # Eq. (22) places the feet relative to the estimated CoM; the IK realises that leg
             # vector ρ^des − r^est at its own CoM, so the legs get the commanded length and
             # direction even while the IK's CoM lags the estimate (it tracks r^mpc at k_r).
-            self.ik.kin.update(self.ik.q)
             offset = self.ik.kin.p_W_com - m.p_W_com
             swing = ~stance
             contacts[swing] = landing.p_W_contacts[swing] + offset

@@ -27,7 +27,7 @@ from std_msgs.msg import Float64MultiArray
 from cdm_planner import reference_codec
 from kuavo_description.model import load_kuavo
 from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
-from kuavo_description.state_codec import StampMatcher, StateRejected, configuration
+from kuavo_description.state_codec import PendingTicks, StateRejected, configuration
 from kuavo_description.typed_config import ConfigError
 from momentum_ik import ik_codec
 from momentum_ik.cmik import CmikFailed, TargetRejected
@@ -58,9 +58,8 @@ class IkNode(Node):
             form=form,
             plan_timeout=plan_timeout + self.plan_delay,
         )
-        self.matcher = StampMatcher(("odom", "joints"))
+        self.ticks = PendingTicks()  # state ticks held for their plan
         self.plans: dict[int, MpcPlan] = {}
-        self.waiting: list[tuple[int, float, dict]] = []  # (stamp, wall time, msgs) held for a plan
         self.last_stamp: int | None = None
         self.counts = {"references": 0, "rejected": 0, "failed": 0, "plan_late": 0}
         self.last_ms = math.nan
@@ -89,10 +88,7 @@ class IkNode(Node):
         self._drain()
 
     def _on_state(self, key: str, msg) -> None:
-        complete = self.matcher.add(key, msg)
-        if complete is not None:
-            self.waiting.append((complete[0], time.monotonic(), complete[1]))
-            self.waiting.sort(key=lambda item: item[0])
+        if self.ticks.add(key, msg, time.monotonic()):
             self._drain()
 
     # -- lockstep plan selection ------------------------------------------------------
@@ -116,14 +112,7 @@ class IkNode(Node):
         return None, False
 
     def _drain(self, flush_before: float | None = None) -> None:
-        while self.waiting:
-            stamp, arrived, msgs = self.waiting[0]
-            late = flush_before is not None and arrived < flush_before
-            plan, ready = self._plan_for(stamp, late)
-            if not ready:
-                return
-            self.waiting.pop(0)
-            self._compute(stamp, msgs, plan)
+        self.ticks.drain(self._plan_for, self._compute, flush_before)
 
     def _flush_late(self) -> None:
         self._drain(flush_before=time.monotonic() - self.plan_wait)
@@ -149,7 +138,7 @@ class IkNode(Node):
 
     def _diagnostics(self) -> None:
         values = {**self.counts, "mode": self.controller.mode, "last_ms": self.last_ms, "form": self.controller.form}
-        values["dropped_states"] = self.matcher.dropped
+        values["dropped_states"] = self.ticks.matcher.dropped
         level = DiagnosticStatus.WARN if self.counts["failed"] or self.counts["plan_late"] else DiagnosticStatus.OK
         message = self.controller.mode if self.controller.initialised else "waiting for state"
         self.diag_pub.publish(diagnostic(self, level, message, values))

@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 
 from kuavo_description.model import load_kuavo
 from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
-from kuavo_description.state_codec import StampMatcher, StateRejected, configuration, stamp_ns
+from kuavo_description.state_codec import PendingTicks, StateRejected, configuration, stamp_ns
 from momentum_ik import ik_codec
 from momentum_ik.config import WbcConfig
 from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController
@@ -44,9 +44,8 @@ class WbcNode(Node):
         self.kuavo = load_kuavo()
         self.config = declare_config(self, WbcConfig, "wbc.")
         self.wbc = WholeBodyController(self.kuavo, self.config)
-        self.matcher = StampMatcher(("odom", "joints"))
+        self.ticks = PendingTicks()  # state ticks held for their reference
         self.references: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self.waiting: list[tuple[int, float, dict]] = []
         self.previous_ref: tuple[int, np.ndarray] | None = None
         self.counts = {"commands": 0, "qp": 0, "damping": 0, "qp_failed": 0, "rejected": 0}
         self.mode, self.reason = "waiting", "no state yet"
@@ -74,10 +73,7 @@ class WbcNode(Node):
         self._drain()
 
     def _on_state(self, key: str, msg) -> None:
-        complete = self.matcher.add(key, msg)
-        if complete is not None:
-            self.waiting.append((complete[0], time.monotonic(), complete[1]))
-            self.waiting.sort(key=lambda item: item[0])
+        if self.ticks.add(key, msg, time.monotonic()):
             self._drain()
 
     def _reference_for(self, stamp: int, late: bool) -> tuple[int | None, bool]:
@@ -91,13 +87,7 @@ class WbcNode(Node):
         return None, False
 
     def _drain(self, flush_before: float | None = None) -> None:
-        while self.waiting:
-            stamp, arrived, msgs = self.waiting[0]
-            ref_stamp, ready = self._reference_for(stamp, flush_before is not None and arrived < flush_before)
-            if not ready:
-                return
-            self.waiting.pop(0)
-            self._command(stamp, msgs, ref_stamp)
+        self.ticks.drain(self._reference_for, self._command, flush_before)
 
     def _command(self, stamp: int, msgs: dict, ref_stamp: int | None) -> None:
         try:
