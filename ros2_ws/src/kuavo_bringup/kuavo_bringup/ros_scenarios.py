@@ -148,8 +148,12 @@ def run_hold_scenario(
     try:
         graph.wait_until_up(expectations(s), timeout=60.0)
         # The observer sees a subscription in the graph before every publisher has matched it;
-        # a reliable writer drops what it sends before the match (seen once: 2 of 5000 /clock
-        # messages missing from the bag). Give DDS matching time before the clock starts.
+        # a reliable writer drops what it sends before the match (seen: 2 of 5000 /clock messages,
+        # and under CI load the first 34 /ik/reference messages, missing from the bag). Wait until
+        # the recorder's subscriptions have matched their publishers, then give the writers' side
+        # of the match time before the clock starts.
+        if s.record:
+            wait_for_recorder_matched(graph, expectations(s))
         graph.spin(MATCH_SETTLE)
         if s.disturbance is not None:
             _send_disturbance(graph, s.disturbance)
@@ -167,6 +171,34 @@ def run_hold_scenario(
     return ScenarioResult(
         out, out / "bag" if s.record else None, summary, codes, time.perf_counter() - started, graph.output
     )
+
+
+def wait_for_recorder_matched(graph: Graph, expected: list[TopicExpectation], timeout: float = 60.0) -> None:
+    """Wait until the recorder reports (``publishers:<topic>``) the expected publishers matched on each topic."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    wanted = {e.topic: e.publishers for e in expected if e.publishers > 0}
+    matched: dict[str, int] = {}
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == "recorder_node":
+                for kv in status.values:
+                    if kv.key.startswith("publishers:"):
+                        matched[kv.key.removeprefix("publishers:")] = int(kv.value)
+
+    sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            graph.check_alive()
+            graph.spin(0.1)
+            if all(matched.get(t, 0) >= n for t, n in wanted.items()):
+                return
+        short = {t: f"{matched.get(t, 0)}/{n}" for t, n in wanted.items() if matched.get(t, 0) < n}
+        raise GraphError(f"recorder has not matched the publishers of {short} after {timeout:.0f} s")
+    finally:
+        graph.observer.destroy_subscription(sub)
 
 
 def wait_for_recorder_idle(graph: Graph, idle: float = 0.6, timeout: float = 30.0) -> None:

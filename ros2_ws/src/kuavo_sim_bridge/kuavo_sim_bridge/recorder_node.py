@@ -7,7 +7,10 @@ re-latches /robot_description. The bag is written with ``rosbags`` (metadata.yam
 with type hashes, MCAP with statistics and message indexes).
 
 Progress: /diagnostics at 5 Hz carries the per-topic counts (``total`` too), so a
-runner can wait until the recorder has drained its queues before stopping it.
+runner can wait until the recorder has drained its queues before stopping it, and
+``publishers:<topic>``, the publishers each subscription has matched, so a runner can
+start the clock only once every writer is matched (a reliable writer drops what it
+sends before the match).
 
 Crash safety: every ``flush_period`` seconds the open MCAP chunk is closed and the
 file flushed, so after SIGKILL the data file is readable (by a streaming MCAP
@@ -119,8 +122,9 @@ class RecorderNode(Node):
 
     def _diagnostics(self) -> None:
         total = sum(self.counts.values())
+        matched = {f"publishers:{t}": sub.get_publisher_count() for t, sub in self.subscriptions_by_topic.items()}
         self.pub_diag.publish(
-            diagnostic(self, DiagnosticStatus.OK, f"{total} messages", {"total": total, **self.counts})
+            diagnostic(self, DiagnosticStatus.OK, f"{total} messages", {"total": total, **self.counts, **matched})
         )
 
     def _flush(self) -> None:
