@@ -5,20 +5,19 @@ import subprocess
 
 import pytest
 
-from kuavo_bringup.demo import run_demo
+from kuavo_bringup.demo import run_drop
 
 from workspace import REPO_ROOT
 
 RECORD_KEYS = {"name", "unit", "median", "p99", "n", "paper", "reference_median", "notes"}
 
 
-def test_demo_function_stands_and_writes_results(tmp_path):
-    assert run_demo(tmp_path, duration=2.0, render=False) == 0
-    (run,) = tmp_path.iterdir()
-    summary = json.loads((run / "summary.json").read_text())
+def test_demo_drop_part_stands_and_writes_results(tmp_path):
+    assert run_drop(tmp_path / "drop", duration=2.0, render=False)["standing"] is True
+    summary = json.loads((tmp_path / "drop" / "summary.json").read_text())
     assert summary["standing"] is True
     assert abs(summary["total_mass_kg"] - 34.5) < 1e-9
-    assert (run / "drop.png").stat().st_size > 10_000
+    assert (tmp_path / "drop" / "drop.png").stat().st_size > 10_000
 
 
 @pytest.mark.ros
@@ -27,12 +26,45 @@ def test_demo_program(tmp_path):
         [str(REPO_ROOT / "kuavo"), "demo", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "STANDING after the push" in result.stdout
-    drop = next(tmp_path.glob("*-drop"))
-    assert {"summary.json", "drop.png"} <= {p.name for p in drop.iterdir()}
-    graph = next(tmp_path.glob("*-graph"))
-    assert (graph / "bag" / "metadata.yaml").is_file()
-    assert (graph / "sim_summary.json").is_file()
+    assert "STANDING after the push" in result.stdout and "jump: 1/1 jumps landed" in result.stdout
+    (run,) = tmp_path.glob("*-demo")
+    assert {"summary.json", "drop.png"} <= {p.name for p in (run / "drop").iterdir()}
+    assert (run / "stand-graph" / "bag" / "metadata.yaml").is_file()
+    assert (run / "stand-graph" / "sim_summary.json").is_file()
+    assert (run / "jump" / "bag" / "metadata.yaml").is_file() and (run / "jump" / "review.png").is_file()
+    rows = json.loads((run / "summary.json").read_text())
+    assert [r["scenario"] for r in rows] == ["drop", "stand-graph", "jump"] and all(r["ok"] for r in rows)
+    (jump,) = rows[2]["review"]["jumps"]
+    assert jump["landed"] and jump["com_rise"] > 0.04
+    assert "ALL OK" in result.stdout and str(run) in result.stdout
+
+
+def test_review_program_rejects_a_path_without_bags(tmp_path):
+    result = subprocess.run(
+        [str(REPO_ROOT / "kuavo"), "review", str(tmp_path)], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 2 and "no rosbag2 directory" in result.stderr, result.stdout + result.stderr
+
+
+def test_scenario_files_load_and_typos_are_errors(tmp_path):
+    from kuavo_bringup.scenarios import available, load_scenario
+    from kuavo_description.typed_config import ConfigError
+
+    assert {"jump", "case1", "case2", "case3"} <= set(available())
+    case1 = load_scenario("case1").scenario
+    (d,) = case1.disturbances
+    assert d.torque_W == (0.0, 20.0, 0.0) and d.duration == 0.1  # the paper's Case 1
+    case2 = load_scenario("case2").scenario
+    assert len(case2.jumps) >= 10 and case2.noise  # at least 10 consecutive jumps
+    case3 = load_scenario("case3").scenario
+    assert case3.jumps == ("in_place",) * 3 and case3.noise
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("jumps: [in_place]\nnosie: true\n")
+    with pytest.raises(ConfigError, match="nosie"):
+        load_scenario(bad)
+    bad.write_text("jumps: [in_place]\ndisturbances: [{start_time: 1.0, duration: 0.1, torque: [0, 1, 0]}]\n")
+    with pytest.raises(ConfigError, match="disturbances"):
+        load_scenario(bad)
 
 
 def test_bench_quick_writes_json(tmp_path):

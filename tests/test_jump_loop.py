@@ -15,8 +15,14 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def trace():
-    return run_jumps(JumpScenario(jumps=("in_place",)))
+def recorded(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("in_place") / "bag"
+    return run_jumps(JumpScenario(jumps=("in_place",)), bag=bag), bag
+
+
+@pytest.fixture(scope="module")
+def trace(recorded):
+    return recorded[0]
 
 
 def test_the_robot_launches_and_flies(trace):
@@ -44,6 +50,30 @@ def test_the_robot_lands_and_stands_still(trace):
     assert trace.tilt_deg[end].max() < 2.0  # measured 1.98°
     speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / 0.002
     assert speed.max() < 0.05  # measured 0.022 m/s
+
+
+def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):
+    """The in-process bag has the graph's topics; ``./kuavo review`` finds the jump the loop recorded."""
+    from kuavo_bringup import bag_io
+    from kuavo_bringup.review import review
+
+    trace, bag = recorded
+    counts = bag_io.counts_mcap(bag)  # the independent reader
+    ticks = len(trace.t)
+    for topic in ("/joint_states", "/ground_truth/odom", "/odom", "/joint_commands", "/foot_contact/l_sole"):
+        assert counts[topic] == ticks, (topic, counts)
+    assert counts["/robot_description"] == 1 and counts["/diagnostics"] >= ticks * 0.002 / 0.05
+    summary = review(bag, out=tmp_path, quiet=True)[str(bag)]
+    assert (tmp_path / bag.parent.name / "review.png").stat().st_size > 10_000
+    (jump,) = summary["jumps"]
+    record = trace.jumps[0]
+    # Review counts from the first unloaded tick, the supervisor after its 6 ms debounce.
+    assert abs(jump["takeoff"] - (record.takeoff - 0.006)) <= 0.004, (jump, record)
+    assert abs(jump["touchdown"] - (record.touchdown - 0.006)) <= 0.004, (jump, record)
+    assert abs(jump["com_rise"] - (record.com_apex - record.com_height_before)) < 0.003
+    assert abs(jump["foot_clearance"] - record.foot_clearance) < 1e-3
+    assert jump["landed"] and summary["all_landed"] and not summary["fallen"] and summary["standing_still_at_end"]
+    assert abs(summary["peak_tilt_deg"] - trace.tilt_deg.max()) < 0.1
 
 
 def test_same_scenario_same_trace():

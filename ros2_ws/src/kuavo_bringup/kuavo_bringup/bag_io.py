@@ -73,6 +73,13 @@ def messages(bag: Path, topic: str) -> list:
         return [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
 
 
+def timed_messages(bag: Path, topic: str) -> list[tuple[float, object]]:
+    """(log time [s], decoded message) of one topic, in bag order."""
+    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t * 1e-9, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages(connections=conns)]
+
+
 def joint_state_arrays(bag: Path, topic: str = "/joint_states") -> dict[str, np.ndarray]:
     """t [s], position, velocity, effort arrays of a JointState topic."""
     msgs = messages(bag, topic)

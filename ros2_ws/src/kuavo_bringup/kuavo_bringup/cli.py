@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         print(
             "usage: python -m kuavo_bringup.cli "
-            "{demo,bench,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
+            "{demo,bench,review,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
             file=sys.stderr,
         )
         return 2
@@ -63,6 +63,10 @@ def main(argv: list[str] | None = None) -> int:
         from kuavo_bringup.ros_cli import cmd_main
 
         return cmd_main(rest)
+    if command == "review":
+        from kuavo_bringup.review import main as review_main
+
+        return review_main(rest)
     if command == "case1-sweep":
         from kuavo_bringup.case1 import main as case1_main
 

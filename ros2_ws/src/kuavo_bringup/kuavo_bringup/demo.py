@@ -1,17 +1,19 @@
-"""``./kuavo demo``: the workspace's main job, in its current size.
+"""``./kuavo demo``: the workspace's main job.
 
-Until the closed jumping loop exists, the demo does what can honestly be done
-now, in two parts:
+Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 
-1. in-process (core objects + MuJoCo, no DDS): load the KUAVO model, drop it
-   from 5 cm above its ``home`` posture, hold it standing with the joint-PD
-   fallback law, and write ``runs/<timestamp>-drop/`` (``summary.json``,
-   ``drop.png`` with base height, CoM and heel/toe contacts, ``keyframes.png``);
-2. the node graph (sim, estimator, hold controller, recorder as separate
-   processes, lockstep): stand 5 s with a 20 N·m pitch torque on the torso at
-   t = 2 s for 0.1 s, recorded to ``runs/<timestamp>-graph/bag`` (rosbag2 MCAP).
+1. ``drop/`` (in-process): drop KUAVO from 5 cm above ``home`` and hold it with the
+   joint-PD fallback law (``summary.json``, ``drop.png``, ``keyframes.png``);
+2. ``stand-graph/`` (the node graph, each node its own process, lockstep): sim,
+   estimator, ik_node, wbc_node and recorder stand 3 s through a 50 N push; the bag
+   is reviewed;
+3. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
+   CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
+   (``review.png``, ``review.json``). Default: ``jump``, the in-place jump that lands
+   today; ``--paper`` adds Cases 3, 2 and 1 of the paper.
 
-Exit status 0 only if the robot ends standing in both.
+Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
+robot ends standing in 1 and 2 and every jump of 3 landed.
 """
 
 from __future__ import annotations
@@ -54,10 +56,10 @@ def plot_drop(trace: DropTrace, names: tuple[str, ...], path: Path) -> None:
     plt.close(fig)
 
 
-def run_demo(out_root: Path, duration: float = 4.0, drop_height: float = 0.05, render: bool = True) -> int:
+def run_drop(out: Path, duration: float = 4.0, drop_height: float = 0.05, render: bool = True) -> dict:
+    """Part 1 into ``out``; returns the summary (``standing``)."""
     started = time.perf_counter()
     kuavo = load_kuavo()
-    out = out_root / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-drop"
     out.mkdir(parents=True, exist_ok=True)
     print(
         f"[demo] KUAVO model: {kuavo.total_mass:.3f} kg, {kuavo.pin_model.nv} DoF "
@@ -105,44 +107,127 @@ def run_demo(out_root: Path, duration: float = 4.0, drop_height: float = 0.05, r
     print(
         f"[demo] {'STANDING' if standing else 'NOT STANDING'}; results in {out} ({time.perf_counter() - started:.1f} s)"
     )
-    return 0 if standing else 1
+    return summary
 
 
-def run_graph_part(out_root: Path, duration: float = 5.0) -> int:
+def run_graph_part(out: Path, duration: float = 3.0) -> dict:
+    """Part 2: the WBC node graph stands through a 50 N push; the bag is reviewed."""
     from kuavo_bringup import bag_io
+    from kuavo_bringup.review import review
     from kuavo_bringup.ros_scenarios import DisturbanceSpec, HoldScenario, run_hold_scenario
 
-    out = out_root / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-graph"
     print(
-        f"[demo] node graph: sim + estimator + hold controller + recorder, lockstep, {duration:.0f} s, "
-        "20 N·m pitch push at t = 2 s"
+        f"[demo] node graph: sim + estimator + ik_node + wbc_node + recorder, lockstep 500 Hz, {duration:.0f} s, "
+        "50 N push on the torso at t = 1 s for 0.1 s"
     )
-    push = DisturbanceSpec(start_time=2.0, duration=0.1, torque_W=(0.0, 20.0, 0.0))
-    r = run_hold_scenario(HoldScenario(duration=duration, disturbance=push), out)
+    push = DisturbanceSpec(start_time=1.0, duration=0.1, force_W=(50.0, 0.0, 0.0))
+    r = run_hold_scenario(HoldScenario(duration=duration, controller="wbc", disturbance=push), out)
     s = r.sim_summary
     counts = bag_io.counts_rosbags(r.bag)
-    ok = all(rc == 0 for rc in r.exit_codes.values()) and not s.get("fallen", True)
+    processes_ok = all(rc == 0 for rc in r.exit_codes.values())
     print(
         f"[demo] {s.get('ticks', 0)} ticks in {r.wall_time:.1f} s wall (sim RTF {s.get('rtf', 0):.2f}), "
         f"command timeouts {s.get('timeouts')}, fallen: {s.get('fall_reason') or 'no'}"
     )
     print(f"[demo] bag {r.bag}: " + ", ".join(f"{t} {n}" for t, n in sorted(counts.items())))
+    reviewed = review(r.bag, quiet=True)[str(r.bag)]
+    ok = processes_ok and not s.get("fallen", True) and reviewed["standing_still_at_end"]
     print(f"[demo] {'STANDING' if ok else 'NOT STANDING'} after the push")
+    return {"scenario": "stand-graph", "ok": ok, "wall_s": r.wall_time, "rtf": s.get("rtf"), "review": reviewed}
+
+
+def run_jump_scenario(name: str, out: Path) -> dict:
+    """Part 3: one scenario in-process, recorded and reviewed."""
+    from kuavo_bringup.jump_loop import run_jumps
+    from kuavo_bringup.review import review
+    from kuavo_bringup.scenarios import load_scenario
+
+    named = load_scenario(name)
+    print(f"[demo] {name}: {named.description} ({len(named.scenario.jumps)} jump(s), in-process)")
+    started = time.perf_counter()
+    last = [started]
+
+    def progress(t: float, phase: str, jump: int) -> None:
+        if time.perf_counter() - last[0] > 5.0:
+            last[0] = time.perf_counter()
+            print(f"[demo]   {name}: t = {t:5.2f} s, jump {jump}, {phase}", flush=True)
+
+    trace = run_jumps(named.scenario, bag=out / "bag", progress=progress)
+    wall = time.perf_counter() - started
+    reviewed = review(out / "bag", quiet=True)[str(out / "bag")]
+    landed = sum(j.landed for j in trace.jumps)
+    ok = bool(trace.jumps) and landed == len(named.scenario.jumps) and not trace.fallen
+    print(
+        f"[demo] {name}: {landed}/{len(named.scenario.jumps)} jumps landed"
+        + (f", fell at t = {trace.t[-1]:.2f} s ({trace.reason})" if trace.fallen else "")
+        + f"; {wall:.0f} s wall (RTF {trace.t[-1] / wall:.2f}); review: {out / 'review.png'}"
+    )
+    return {"scenario": name, "ok": ok, "wall_s": wall, "rtf": float(trace.t[-1] / wall), "review": reviewed}
+
+
+def summary_table(rows: list[dict]) -> str:
+    lines = [
+        f"{'scenario':<12} {'jumps':>5} {'landed':>6} {'CoM rise [m]':>12} {'clearance [m]':>13} "
+        f"{'distance [m]':>12} {'peak tilt':>9} {'RTF':>5}  result"
+    ]
+    for row in rows:
+        jumps = row["review"]["jumps"] if "review" in row else []
+        rise = max((j["com_rise"] for j in jumps), default=float("nan"))
+        clearance = max((j["foot_clearance"] for j in jumps), default=float("nan"))
+        distance = sum(j["distance"] for j in jumps) if jumps else 0.0
+        tilt = row["review"]["peak_tilt_deg"] if "review" in row else float("nan")
+        rtf = row.get("rtf") or float("nan")
+        lines.append(
+            f"{row['scenario']:<12} {len(jumps):>5} {sum(j['landed'] for j in jumps):>6} {rise:>12.3f} "
+            f"{clearance:>13.3f} {distance:>+12.3f} {tilt:>8.1f}° {rtf:>5.2f}  {'ok' if row['ok'] else 'FAILED'}"
+        )
+    return "\n".join(lines)
+
+
+def run_demo(
+    out_root: Path, scenarios: list[str], graph: bool = True, render: bool = True, drop_duration: float = 4.0
+) -> int:
+    started = time.perf_counter()
+    out = out_root / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-demo"
+    print(f"[demo] results go to {out}")
+    drop = run_drop(out / "drop", duration=drop_duration, render=render)
+    rows = [{"scenario": "drop", "ok": drop["standing"]}]
+    if graph:
+        rows.append(run_graph_part(out / "stand-graph"))
+    for name in scenarios:
+        rows.append(run_jump_scenario(name, out / name))
+    table = summary_table(rows)
+    (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / "summary.txt").write_text(table + "\n")
+    print(table)
+    ok = all(r["ok"] for r in rows)
+    print(
+        f"[demo] {'ALL OK' if ok else 'SOME SCENARIOS FAILED'} in {time.perf_counter() - started:.0f} s; "
+        f"results in {out}"
+    )
     return 0 if ok else 1
 
 
+PAPER_CASES = ("case3", "case2", "case1")
+
+
 def main(argv: list[str] | None = None) -> int:
+    from kuavo_bringup.scenarios import available
+
     parser = argparse.ArgumentParser(prog="kuavo demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs"), help="parent folder of the run folder")
-    parser.add_argument("--duration", type=float, default=4.0, help="simulated seconds")
-    parser.add_argument("--drop-height", type=float, default=0.05, help="[m] above the home posture")
+    parser.add_argument(
+        "--scenarios", nargs="*", default=["jump"], choices=available(), help="jumping scenarios (default: jump)"
+    )
+    parser.add_argument("--paper", action="store_true", help=f"also run the paper's {', '.join(PAPER_CASES)}")
+    parser.add_argument("--drop-duration", type=float, default=4.0, help="simulated seconds of the drop part")
     parser.add_argument("--no-render", action="store_true", help="skip the MuJoCo keyframe picture")
     parser.add_argument("--no-graph", action="store_true", help="skip the node-graph part")
     args = parser.parse_args(argv)
-    status = run_demo(args.out, args.duration, args.drop_height, render=not args.no_render)
-    if not args.no_graph:
-        status = max(status, run_graph_part(args.out))
-    return status
+    scenarios = list(args.scenarios) + [c for c in PAPER_CASES if args.paper and c not in args.scenarios]
+    return run_demo(
+        args.out, scenarios, graph=not args.no_graph, render=not args.no_render, drop_duration=args.drop_duration
+    )
 
 
 if __name__ == "__main__":
