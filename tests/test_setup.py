@@ -83,7 +83,7 @@ def test_unknown_command_fails_with_usage():
 
 def test_help_lists_the_contract_commands():
     out = run_kuavo("help").stdout
-    for command in ("demo", "test", "bench", "calibrate", "env"):
+    for command in ("demo", "test", "bench", "review", "calibrate", "env"):
         assert re.search(rf"^\s+{command}\b", out, re.M), command
 
 
@@ -91,3 +91,15 @@ def test_help_lists_the_contract_commands():
 def test_ruff_is_clean(tool):
     result = subprocess.run([*tool.split(), "ros2_ws/src", "tests"], cwd=REPO_ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_docker_image_sets_up_through_kuavo_like_ci():
+    """No Docker engine runs here; what can be checked is that the image takes CI's path."""
+    dockerfile = (REPO_ROOT / "docker" / "Dockerfile").read_text()
+    ci = (REPO_ROOT / ".ci" / "run").read_text()
+    assert "./kuavo test" in ci
+    assert re.search(r"^RUN \./kuavo env\b", dockerfile, re.M)  # venv from the lock + colcon build
+    assert re.search(r'^CMD \["\./kuavo", "demo"\]', dockerfile, re.M)
+    assert re.search(r"^FROM python:3\.11", dockerfile, re.M)  # the Python of CI's machines
+    ignored = (REPO_ROOT / ".dockerignore").read_text().split()
+    assert {".venv", "ros2_ws/build", "ros2_ws/install"} <= set(ignored)  # built inside, never copied
