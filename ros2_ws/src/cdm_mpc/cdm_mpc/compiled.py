@@ -78,9 +78,6 @@ class CompiledFunction:
 
 def compile_function(function: ca.Function, flags: tuple[str, ...] = ("-O2",)) -> CompiledFunction:
     """Generate, compile (once per source and flags) and load ``function``."""
-    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
-    if compiler is None:
-        raise CompilerUnavailable("no C compiler (cc/gcc) on PATH")
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / f"{function.name()}.c"
         cwd = os.getcwd()
@@ -89,17 +86,28 @@ def compile_function(function: ca.Function, flags: tuple[str, ...] = ("-O2",)) -
             function.generate(source.name, {"with_header": False})
         finally:
             os.chdir(cwd)
-        text = source.read_bytes()
-        digest = hashlib.sha256(text + " ".join(flags).encode()).hexdigest()[:16]
-        directory = cache_dir()
-        directory.mkdir(parents=True, exist_ok=True)
-        library = directory / f"{function.name()}-{digest}.so"
-        if not library.exists():
-            partial = directory / f".{library.name}.{os.getpid()}"
-            result = subprocess.run(
-                [compiler, *flags, "-shared", "-fPIC", str(source), "-o", str(partial)], capture_output=True, text=True
-            )
-            if result.returncode != 0:
-                raise CompilerUnavailable(f"compiling {function.name()} failed: {result.stderr[:500]}")
-            partial.replace(library)  # atomic: concurrent processes never load a half-written file
+        library = compile_library(source, function.name(), flags)
     return CompiledFunction(function, library)
+
+
+def compile_library(source: Path, name: str, flags: tuple[str, ...] = ("-O2",)) -> Path:
+    """Compile a C file into a shared library in the cache (keyed by source and flags); its path."""
+    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if compiler is None:
+        raise CompilerUnavailable("no C compiler (cc/gcc) on PATH")
+    text = Path(source).read_bytes()
+    digest = hashlib.sha256(text + " ".join(flags).encode()).hexdigest()[:16]
+    directory = cache_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    library = directory / f"{name}-{digest}.so"
+    if not library.exists():
+        partial = directory / f".{library.name}.{os.getpid()}"
+        result = subprocess.run(
+            [compiler, *flags, "-shared", "-fPIC", str(source), "-o", str(partial), "-lm"],
+            capture_output=True,
+            text=True,
+        )
+        if result.returncode != 0:
+            raise CompilerUnavailable(f"compiling {name} failed: {result.stderr[:500]}")
+        partial.replace(library)  # atomic: concurrent processes never load a half-written file
+    return library

@@ -12,8 +12,10 @@ One SQP iteration around the current guess (x̄, ū):
        N = 2E_xᵀE_u, q = 2E_xᵀe, r = 2E_uᵀe,   δx_{k+1} = A δx + B δu + d_k,
        δx_0 = x_0 − x̄_0,   lb − ū ≤ δu ≤ ub − ū,
 
-   is one crocoddyl ``ActionModelLQR`` per knot solved by ``SolverBoxFDDP`` (a Riccati
-   recursion over the horizon with a box-QP per knot);
+   solved by a box-constrained Riccati recursion over the horizon: by default the compiled,
+   sparsity-exploiting kernel of :mod:`cdm_mpc.box_riccati` (``lq_solver="riccati"``), or
+   one crocoddyl ``ActionModelLQR`` per knot solved by ``SolverBoxFDDP``
+   (``lq_solver="boxfddp"``, the same algorithm, kept as its reference);
 3. x̄ += δx, ū += δu.
 
 Real-time use (:meth:`FastMpc.solve` with ``max_iterations=1`` and the previous solution
@@ -31,6 +33,7 @@ import casadi as ca
 import crocoddyl
 import numpy as np
 
+from cdm_mpc.box_riccati import BoxRiccati
 from cdm_mpc.compiled import CompilerUnavailable, compile_function
 from cdm_mpc.dynamics import CentroidalDynamics
 from cdm_mpc.problem import NU, NX, MpcConfig, MpcReference, MpcSolution, MpcState, initial_inputs, input_bounds
@@ -64,8 +67,17 @@ class LqProblem:
 class FastMpc:
     """Gauss-Newton SQP + BoxFDDP (module docstring)."""
 
-    def __init__(self, config: MpcConfig | None = None, kuavo: KuavoModel | None = None, compiled: bool = True) -> None:
-        """``compiled``: evaluate the linearisation as C code (:mod:`cdm_mpc.compiled`) when a compiler exists."""
+    def __init__(
+        self,
+        config: MpcConfig | None = None,
+        kuavo: KuavoModel | None = None,
+        compiled: bool = True,
+        lq_solver: str = "riccati",
+    ) -> None:
+        """``compiled``: evaluate the linearisation as C code (:mod:`cdm_mpc.compiled`) when a compiler exists;
+        ``lq_solver``: "riccati" (compiled kernel; BoxFDDP when there is no C compiler) or "boxfddp"."""
+        if lq_solver not in ("riccati", "boxfddp"):
+            raise ValueError(f"lq_solver must be 'riccati' or 'boxfddp', got {lq_solver!r}")
         self.config = config or MpcConfig()
         self.dynamics = dyn = CentroidalDynamics(self.config, kuavo or load_kuavo())
         N = self.config.knots
@@ -102,6 +114,22 @@ class FastMpc:
             "terminal", [x, r_ref, rd_ref, h_ref, rho_ref, mask, L_final], [e_N, ca.jacobian(e_N, x)]
         )
         self.cost_function = ca.Function("cost", [x, u, r_ref, rd_ref, h_ref, rho_ref, mask], [ca.sumsqr(e)]).map(N)
+        # One line-search trial: the rollout from x_0 and its cost, in one (compiled) call.
+        x0_s, U_s = ca.MX.sym("x0", NX), ca.MX.sym("U", NU, N)
+        refs = [ca.MX.sym(n, m, N + 1) for n, m in (("r", 3), ("rd", 3), ("h", 3), ("rho", 12), ("m", 4))]
+        L_s = ca.MX.sym("L", 3)
+        X_s = ca.horzcat(x0_s, dyn.step_function.mapaccum(N)(x0_s, U_s))
+        e_N_fn = ca.Function("e_N", [x, r_ref, rd_ref, h_ref, rho_ref, mask, L_final], [e_N])
+        J_s = ca.sum2(self.cost_function(X_s[:, :N], U_s, *(a[:, :N] for a in refs))) + ca.sumsqr(
+            e_N_fn(X_s[:, N], *(a[:, N] for a in refs), L_s)
+        )
+        self.trial_function = ca.Function("rollout_cost", [x0_s, U_s, *refs, L_s], [X_s, J_s])
+        self.trial_compiled = None
+        if compiled:
+            try:
+                self.trial_compiled = compile_function(self.trial_function)
+            except CompilerUnavailable:
+                pass  # warned above
         self.models = [crocoddyl.ActionModelLQR(NX, NU) for _ in range(N)]
         self.terminal_model = crocoddyl.ActionModelLQR(NX, 1)
         self.problem = crocoddyl.ShootingProblem(np.zeros(NX), self.models, self.terminal_model)
@@ -109,6 +137,13 @@ class FastMpc:
         # made two runs of the same jump differ from takeoff on (2.5e-11, then chaotically).
         self.problem.nthreads = 1
         self.solver = crocoddyl.SolverBoxFDDP(self.problem)
+        self.riccati = None
+        if lq_solver == "riccati":
+            try:
+                self.riccati = BoxRiccati(max_iterations=LQ_ITERATIONS)
+            except CompilerUnavailable as exc:
+                warnings.warn(f"fast MPC falls back to BoxFDDP for its LQ subproblems: {exc}", stacklevel=2)
+        self.lq_solver = "riccati" if self.riccati is not None else "boxfddp"
 
     def _reference_args(self, reference: MpcReference):
         N = self.config.knots
@@ -123,6 +158,15 @@ class FastMpc:
         stage = float(self.cost_function(x[:N].T, u.T, *(a[:, :N] for a in args)).full().sum())
         e_N, _ = self.terminal(x[N], *(a[:, N] for a in args), reference.L_final)
         return stage + float(np.sum(e_N.full() ** 2))
+
+    def rollout_cost(self, x0: np.ndarray, u: np.ndarray, reference: MpcReference) -> tuple[np.ndarray, float]:
+        """The states rolled out from x0 under u, and their cost (= :meth:`cost`), in one call."""
+        args = (*self._reference_args(reference), reference.L_final)
+        if self.trial_compiled is not None:
+            X, J = self.trial_compiled(x0, u.T, *args)
+            return X.T.copy(), float(J[0, 0])
+        X, J = self.trial_function(x0, u.T, *args)
+        return X.full().T, float(J)
 
     def initial_guess(self, state: MpcState, reference: MpcReference) -> tuple[np.ndarray, np.ndarray]:
         """:func:`cdm_mpc.problem.initial_inputs` rolled out from the state."""
@@ -158,6 +202,12 @@ class FastMpc:
         )
 
     def solve_lq(self, lq: LqProblem) -> np.ndarray:
+        """δu of the LQ subproblem (the compiled Riccati kernel, or BoxFDDP)."""
+        if self.riccati is not None:
+            return self.riccati.solve(lq).du
+        return self.solve_lq_boxfddp(lq)
+
+    def solve_lq_boxfddp(self, lq: LqProblem) -> np.ndarray:
         """δu of the LQ subproblem by crocoddyl's BoxFDDP (Riccati recursion with box-QPs)."""
         no_constraints, none = np.zeros((0, NX + NU)), np.zeros(0)
         for k, model in enumerate(self.models):
@@ -204,36 +254,32 @@ class FastMpc:
         u_bar = np.clip(u_bar, lb, ub)
         # Every iterate is a rollout from x_0: the LQ subproblems have no defects and
         # BoxFDDP starts feasible (an infeasible start made its line search crawl).
-        x_bar = self.dynamics.rollout(x0, u_bar)
-        previous = np.inf
+        x_bar, previous = self.rollout_cost(x0, u_bar, reference)
         iterations, status = 0, "iteration limit"
         while iterations < max_iterations:
             iterations += 1
             du = self.solve_lq(self.linearise(x0, x_bar, u_bar, reference, lb, ub))
             # Backtracking on the true cost, each trial rolled out through the nonlinear dynamics
             # (so the iterate is always dynamically feasible).
-            if not np.isfinite(previous):
-                previous = self.cost(x_bar, u_bar, reference)
             for alpha in LINE_SEARCH:
                 u_try = np.clip(u_bar + alpha * du, lb, ub)
-                x_try = self.dynamics.rollout(x0, u_try)
-                current = self.cost(x_try, u_try, reference)
+                x_try, current = self.rollout_cost(x0, u_try, reference)
                 if current < previous:
                     break
             else:
                 status = "no descent"  # the Gauss-Newton step does not lower the cost: stuck or stationary
                 break
             x_bar, u_bar = x_try, u_try
-            if previous - current <= tolerance * max(1.0, abs(current)):
+            improvement, previous = previous - current, current
+            if improvement <= tolerance * max(1.0, abs(current)):
                 status = "converged"
                 break
-            previous = current
         return MpcSolution(
             x=x_bar,
             u=u_bar,
-            cost=self.cost(x_bar, u_bar, reference),
+            cost=previous,
             stats={
-                "solver": "gauss-newton sqp + boxfddp",
+                "solver": f"gauss-newton sqp + {self.lq_solver}",
                 "status": status,
                 "iterations": iterations,
                 "wall_time_s": time.perf_counter() - started,
