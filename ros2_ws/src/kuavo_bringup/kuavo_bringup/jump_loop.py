@@ -56,6 +56,8 @@ class JumpScenario:
         (a debugging aid; off in every scenario of the paper).
     duration: stop after this sim time [s] (None: when the last plan and its rest are over).
     wbc_overrides, cmik_overrides: fields of WbcConfig / CmikConfig to change.
+    force_feedforward: phases in which the WBC tracks the MPC's contact forces (``w_force_plan``).
+    momentum_task: phases in which the WBC tracks the plan's angular momentum (``w_angular_momentum``).
     """
 
     jumps: tuple[str, ...] = ("in_place",)
@@ -71,6 +73,8 @@ class JumpScenario:
     duration: float | None = None
     wbc_overrides: dict = field(default_factory=dict)
     cmik_overrides: dict = field(default_factory=dict)
+    force_feedforward: tuple[str, ...] = ("launch", "landing")
+    momentum_task: tuple[str, ...] = ("launch", "landing")
 
 
 @dataclass
@@ -317,8 +321,9 @@ def run_jumps(
         stance = step.stance.copy() if override is None else override
         a_ref = step.a
         try:
-            f_ref = step.f_W if phase in ("launch", "landing") else None
-            out = wbc.solve(q, v, WbcReference(step.q, step.v, a_ref, stance, f_ref))
+            f_ref = step.f_W if phase in s.force_feedforward else None
+            h_ref = step.h if phase in s.momentum_task else None
+            out = wbc.solve(q, v, WbcReference(step.q, step.v, a_ref, stance, f_ref, h_ref))
             tau = out.tau
         except WbcFailed:
             failures += 1
@@ -355,11 +360,11 @@ def run_jumps(
         if air.any():
             record.com_apex = float(com[air, 2].max())
             record.foot_clearance = float(np.array(rec["sole"])[air].min(axis=1).max())
-        done = t_arr >= record.t_start
-        if done.any():
-            record.distance = float(com[done][-1, 0] - com[done][0, 0])
         # Landed: touched down and still up when the next jump starts (or the run ends).
         until = supervisor.records[n + 1].t_start if n + 1 < len(supervisor.records) else np.inf
+        done = (t_arr >= record.t_start) & (t_arr < until)
+        if done.any():
+            record.distance = float(com[done][-1, 0] - com[done][0, 0])  # CoM x over the jump cycle
         record.landed = record.touchdown is not None and (fallen is None or fall_time > until)
     return JumpTrace(
         t=t_arr,

@@ -107,6 +107,9 @@ class WbcConfig:
         w_foot: weight of a swing foot's heel/toe task (5 rows per foot).
         w_joint: weight of the joint posture task (10 rows), the IK reference.
         w_force: regularisation of the contact forces around the previous tick's [1/N²].
+        w_angular_momentum: weight of the centroidal angular-momentum rate task, when a
+            reference is given [1/(N·m)²] (0: off).
+        kp_angular_momentum: its gain [1/s].
         w_force_plan: weight pulling the contact forces toward the MPC's, when given [1/N²].
             1e-3 let the torso and joint tasks shift the launch's load onto the heels (the toes
             lifted); 0.1 follows the MPC's forces to a few N.
@@ -134,6 +137,8 @@ class WbcConfig:
     w_joint: float = 1.0
     w_force: float = 1e-6
     w_force_plan: float = 0.1
+    w_angular_momentum: float = 0.0
+    kp_angular_momentum: float = 20.0
     kp_torso_position: float = 100.0
     kd_torso_position: float = 20.0
     kp_torso_orientation: float = 200.0

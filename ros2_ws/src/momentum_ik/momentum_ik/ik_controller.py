@@ -36,6 +36,7 @@ class IkStep:
         stance: heel/toe points in stance (4,) bool.
         mode: "plan" or "hold".
         f_W: the plan's contact forces at t (4, 3) [N], None in hold mode or without them.
+        h: the centroidal angular momentum target of this tick (3,) [N·m·s]: the plan's, zero in hold mode.
         a: reference acceleration (16,): the difference of consecutive reference velocities,
             except on the tick a new plan replaced the previous one, where the previous
             acceleration is held (the switch steps q̇ by the MPC's prediction error, and
@@ -48,6 +49,7 @@ class IkStep:
     mode: str
     f_W: np.ndarray | None = None
     a: np.ndarray | None = None
+    h: np.ndarray | None = None
 
 
 def level_rotation(R_WB: np.ndarray) -> np.ndarray:
@@ -152,7 +154,7 @@ class CentroidalIkController:
         self._v_previous, self._a_previous = ref.v, a
         self._last_plan = plan if usable else None
         self.mode = mode
-        return IkStep(q=ref.q, v=ref.v, stance=stance, mode=mode, f_W=f_W, a=a)
+        return IkStep(q=ref.q, v=ref.v, stance=stance, mode=mode, f_W=f_W, a=a, h=np.asarray(target.h).copy())
 
     def _plan_target(
         self, plan: MpcPlan, t: float, v: np.ndarray, stance_override: np.ndarray | None

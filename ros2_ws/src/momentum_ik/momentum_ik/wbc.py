@@ -6,6 +6,7 @@ torques are eliminated through the actuated rows of Eq. (1) and recovered afterw
 
     min_x  w_torso ‖q̈_base − a_torso‖² + w_joint ‖q̈_joints − a_joints‖²
            + Σ_swing feet w_foot ‖P (J q̈ + J̇ q̇) − P a_foot‖² + w_f ‖f − f_ref‖²
+           + w_k ‖Σ_i (p_i − c) × f_i − k̇_des‖²                 (when a momentum reference is given)
     s.t.   M_b q̈ + b_b = J_bᵀ f                       floating-base rows of Eq. (1)
            P (J q̈ + J̇ q̇) = 0                          stance feet (heel and toe)
            −τ_max ≤ M_a q̈ + b_a − J_aᵀ f ≤ τ_max       actuated rows, Table I limits
@@ -17,6 +18,12 @@ b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``); P the independent
 of :mod:`momentum_ik.kinematics`; task accelerations ``a = a_ref + k_p e + k_d ė`` toward
 the IK reference (a_ref: the difference of consecutive reference velocities). The torso task is written in base_link
 coordinates, like Pinocchio's free-flyer q̈.
+
+Centroidal angular momentum (``h_ref``, e.g. the MPC's): in stance its rate is the moment of
+the contact forces about the CoM, k̇ = Σ (p_i − c) × f_i, linear in f; the task asks for
+k̇_des = k_p^k (h_ref − k) with k = A_G,ang q̇ measured (momentum-based balance in the style of
+Lee & Goswami). Without it only the torso orientation controls the whole body's rotation, and
+the launch's 2 m g push left the robot with 0.5–2 N·m·s of pitch momentum at takeoff.
 
 Momentum conservation in flight ([36]): with no contact force, the floating-base rows read
 M_b q̈ + b_b = 0, which *is* ḣ_G = 0 (and ṗ_G = m g): the centroidal momentum's rate is the
@@ -67,6 +74,8 @@ class WbcReference:
             when either of its points is.
         f_W: the MPC's contact forces (4, 3) [N] to regularise toward (weight
             ``w_force_plan``), or None: regularise toward the previous tick's forces.
+        h_ref: centroidal angular momentum to track in stance (3,) [N·m·s] (weight
+            ``w_angular_momentum``), or None: no momentum task.
     """
 
     q: np.ndarray
@@ -74,6 +83,7 @@ class WbcReference:
     a: np.ndarray
     stance: np.ndarray
     f_W: np.ndarray | None = None
+    h_ref: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -298,6 +308,16 @@ class WholeBodyController:
             if mode.f_previous is None:
                 mode.f_previous = np.tile([0.0, 0.0, self.weight / len(mode.points)], len(mode.points))
             g[nv:] = -c.w_force * mode.f_previous
+        if mode.points and ref.h_ref is not None and c.w_angular_momentum > 0:
+            # k̇ = Σ (p_i − c) × f_i = A_k f, with A_k = [skew(p_i − c) ...] (3 × n_f).
+            k_meas = kin.A_G[3:] @ v
+            kdot_des = c.kp_angular_momentum * (np.asarray(ref.h_ref, dtype=float) - k_meas)
+            A_k = np.zeros((3, mode.n_f))
+            for m, i in enumerate(mode.points):
+                x, y, z = kin.p_W_contacts[i] - kin.p_W_com
+                A_k[:, 3 * m : 3 * m + 3] = [[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]
+            H[nv:, nv:] += c.w_angular_momentum * A_k.T @ A_k
+            g[nv:] -= c.w_angular_momentum * A_k.T @ kdot_des
         for f in range(2):
             if not feet[f]:
                 rows = slice(ROWS_PER_FOOT * f, ROWS_PER_FOOT * (f + 1))
@@ -324,6 +344,8 @@ class WholeBodyController:
         }
         if ref.f_W is not None:
             checks["reference f_W"] = (np.asarray(ref.f_W, dtype=float), (NC, 3))
+        if ref.h_ref is not None:
+            checks["reference h_ref"] = (np.asarray(ref.h_ref, dtype=float), (3,))
         for name, (value, shape) in checks.items():
             if value.shape != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {value.shape}")

@@ -46,6 +46,34 @@ def test_standing_torques_are_gravity_compensation_with_the_feet_sharing_the_wei
     np.testing.assert_allclose(out.tau, out.tau_qp, atol=1e-12)  # the PD adds nothing on reference
 
 
+def test_angular_momentum_task_sets_the_moment_of_the_contact_forces(kuavo):
+    """k̇ = Σ (p_i − c) × f_i (checked with Pinocchio's ḣ_G) is driven toward k_p (h_ref − k)."""
+    from dataclasses import replace
+
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    h_ref = np.array([0.1, 0.4, 0.0])
+    moments = {}
+    for w in (0.0, 1.0, 100.0):
+        config = replace(WbcConfig(), w_angular_momentum=w)
+        wbc = WholeBodyController(kuavo, config)
+        ref = WbcReference(q, v, np.zeros(16), STANCE, h_ref=h_ref)
+        for _ in range(20):
+            out = wbc.solve(q, v, ref)
+        model, data = kuavo.pin_model, kuavo.pin_model.createData()
+        dh = pin.computeCentroidalMomentumTimeVariation(model, data, q, v, out.qdd)
+        pin.framesForwardKinematics(model, data, q)
+        c = data.com[0]
+        moment = sum(np.cross(data.oMf[f].translation - c, out.f_W[i]) for i, f in enumerate(kuavo.contact_frame_ids))
+        np.testing.assert_allclose(dh.angular, moment, atol=1e-5)  # the dynamics agree with the task's model
+        moments[w] = moment
+    desired = config.kp_angular_momentum * h_ref  # k = 0 at rest
+    np.testing.assert_allclose(moments[0.0], 0.0, atol=1e-3)  # without the task: no moment
+    along = {w: m @ desired / (desired @ desired) for w, m in moments.items()}
+    assert 0.1 < along[1.0] < along[100.0], along  # a share of it, growing with the weight (torso task resists)
+    err = np.linalg.norm(moments[100.0] - desired) / np.linalg.norm(desired)
+    assert err < 0.15, (moments[100.0], desired)  # a dominant weight gets most of it (measured 11 %)
+
+
 def random_state(kuavo, rng):
     dq = np.zeros(16)
     dq[3:6] = rng.normal(0.0, 0.05, 3)
