@@ -249,19 +249,41 @@ def bench_mpc(quick: bool) -> list[BenchResult]:
             lb, ub = input_bounds(config, ref.contact)
             lq = fast.linearise(x0, x_bar, u_bar, ref, lb, ub)
             lq_times = time_calls(lambda lq=lq, fast=fast: fast.solve_lq(lq), 3 if quick else 10, warmup=1)
+            ddp_times = time_calls(lambda lq=lq, fast=fast: fast.solve_lq_boxfddp(lq), 3 if quick else 10, warmup=1)
             osqp_solver = OsqpLq(lq, eps=1e-3)
             osqp_times = time_calls(lambda lq=lq, s=osqp_solver: s.solve(lq), 1, warmup=0)
             _, status = osqp_solver.solve(lq)
             results.append(
                 summarise(
-                    "mpc LQ subproblem boxfddp", lq_times, "ms", reference_median=float(osqp_times[0] * 1e3),
-                    notes="first (cold) subproblem, 20 BoxFDDP iterations; reference: OSQP",
+                    f"mpc LQ subproblem {fast.lq_solver}", lq_times, "ms", reference_median=float(osqp_times[0] * 1e3),
+                    notes="first (cold) subproblem to convergence; reference: OSQP",
+                )
+            )  # fmt: skip
+            results.append(
+                summarise(
+                    "mpc LQ subproblem boxfddp", ddp_times, "ms", reference_median=float(np.median(lq_times) * 1e3),
+                    notes="same subproblem, crocoddyl BoxFDDP (20 iterations max) + setLQR; reference: the kernel",
                 )
             )  # fmt: skip
             results.append(
                 summarise(
                     "mpc LQ subproblem osqp", osqp_times, "ms",
                     notes=f"same QP, 5224 variables, eps 1e-3: {status}",
+                )
+            )  # fmt: skip
+            rti_ddp, previous = [], None
+            slow = FastMpc(config, kuavo, lq_solver="boxfddp")
+            for t in ticks:
+                ref = windows.window(t)
+                if previous is None:
+                    previous = slow.solve(state(ref), ref, max_iterations=30)
+                    continue
+                previous = slow.solve(state(ref), ref, initial=previous.shifted(), max_iterations=1)
+                rti_ddp.append(previous.stats["wall_time_s"])
+            results.append(
+                summarise(
+                    "mpc fast real-time iteration cdm, boxfddp LQ", np.array(rti_ddp), "ms", paper=20.0,
+                    notes="the same real-time iterations with crocoddyl BoxFDDP for the LQ subproblem",
                 )
             )  # fmt: skip
     return results

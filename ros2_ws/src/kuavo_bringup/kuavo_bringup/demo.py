@@ -162,24 +162,40 @@ def run_jump_scenario(name: str, out: Path) -> dict:
         + (f", fell at t = {trace.t[-1]:.2f} s ({trace.reason})" if trace.fallen else "")
         + f"; {wall:.0f} s wall (RTF {trace.t[-1] / wall:.2f}); review: {out / 'review.png'}"
     )
-    return {"scenario": name, "ok": ok, "wall_s": wall, "rtf": float(trace.t[-1] / wall), "review": reviewed}
+    return {
+        "scenario": name,
+        "ok": ok,
+        "planned": len(named.scenario.jumps),
+        "landed": int(landed),
+        "fall": trace.reason if trace.fallen else "",
+        "wall_s": wall,
+        "rtf": float(trace.t[-1] / wall),
+        "review": reviewed,
+    }
 
 
 def summary_table(rows: list[dict]) -> str:
+    """One line per part: jumps planned / landed (the loop's supervisor), and from the bag's
+    review the highest CoM rise and foot clearance of its flights, the distance and peak tilt."""
+
+    def num(value: float, fmt: str) -> str:
+        return "-" if value is None or not np.isfinite(value) else format(value, fmt)
+
     lines = [
-        f"{'scenario':<12} {'jumps':>5} {'landed':>6} {'CoM rise [m]':>12} {'clearance [m]':>13} "
+        f"{'part':<12} {'jumps':>5} {'landed':>6} {'CoM rise [m]':>12} {'clearance [m]':>13} "
         f"{'distance [m]':>12} {'peak tilt':>9} {'RTF':>5}  result"
     ]
     for row in rows:
-        jumps = row["review"]["jumps"] if "review" in row else []
-        rise = max((j["com_rise"] for j in jumps), default=float("nan"))
-        clearance = max((j["foot_clearance"] for j in jumps), default=float("nan"))
-        distance = sum(j["distance"] for j in jumps) if jumps else 0.0
-        tilt = row["review"]["peak_tilt_deg"] if "review" in row else float("nan")
-        rtf = row.get("rtf") or float("nan")
+        flights = row["review"]["jumps"] if "review" in row else []
+        rise = max((j["com_rise"] for j in flights), default=None)
+        clearance = max((j["foot_clearance"] for j in flights), default=None)
+        distance = sum(j["distance"] for j in flights) if flights else None
+        tilt = row["review"]["peak_tilt_deg"] if "review" in row else None
+        result = "ok" if row["ok"] else "FAILED" + (f" ({row['fall']})" if row.get("fall") else "")
         lines.append(
-            f"{row['scenario']:<12} {len(jumps):>5} {sum(j['landed'] for j in jumps):>6} {rise:>12.3f} "
-            f"{clearance:>13.3f} {distance:>+12.3f} {tilt:>8.1f}° {rtf:>5.2f}  {'ok' if row['ok'] else 'FAILED'}"
+            f"{row['scenario']:<12} {row.get('planned', 0):>5} {row.get('landed', 0):>6} {num(rise, '.3f'):>12} "
+            f"{num(clearance, '.3f'):>13} {num(distance, '+.3f'):>12} {num(tilt, '.1f'):>8}° "
+            f"{num(row.get('rtf'), '.2f'):>5}  {result}"
         )
     return "\n".join(lines)
 
