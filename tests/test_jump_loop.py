@@ -17,7 +17,10 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     bag = tmp_path_factory.mktemp("in_place") / "bag"
-    return run_jumps(JumpScenario(jumps=("in_place",)), bag=bag), bag
+    # 0.8 s of standing after the plan (the default rest is 0.3 s): the landing leaves the torso
+    # pitched ≈ 9° (the held acceleration feedforward, momentum_ik/README) and it comes back
+    # upright over ≈ 0.5 s of standing; "stands still" is judged over the last 0.3 s of that.
+    return run_jumps(JumpScenario(jumps=("in_place",), rest=0.8), bag=bag), bag
 
 
 @pytest.fixture(scope="module")
@@ -27,29 +30,29 @@ def trace(recorded):
 
 def test_the_robot_launches_and_flies(trace):
     jump = trace.jumps[0]
-    assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s; measured 1.182 s
+    assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s; measured 1.184 s
     flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
     assert flight.sum() * 0.002 >= 0.09  # both feet in the air (measured 0.104 s)
-    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.04  # measured 0.055 m (plan: 0.134 m)
-    assert trace.sole_height.min(axis=1).max() > 0.02  # both feet off the ground (measured 0.027 m)
+    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.04  # measured 0.057 m (plan: 0.134 m)
+    assert trace.sole_height.min(axis=1).max() > 0.02  # both feet off the ground (measured 0.031 m)
 
 
 def test_the_launch_keeps_the_torso_level(trace):
     launch = trace.phase == PHASES.index("launch")
     assert launch.sum() > 300
-    assert trace.tilt_deg[launch].max() < 8.0  # measured 5.8°
+    assert trace.tilt_deg[launch].max() < 8.0  # measured 6.2°
     assert np.median(trace.mpc_time) > 0  # one real-time iteration every 10 ms
 
 
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    assert trace.tilt_deg.max() < 15.0  # measured 9.9° (just after touchdown)
+    assert trace.tilt_deg.max() < 15.0  # measured 8.5° (after touchdown)
     end = trace.t > trace.t[-1] - 0.3
     assert trace.contact[end].all()  # both feet down for the last 0.3 s
-    assert trace.tilt_deg[end].max() < 2.0  # measured 1.98°
+    assert trace.tilt_deg[end].max() < 2.0  # measured 1.49°
     speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / 0.002
-    assert speed.max() < 0.05  # measured 0.022 m/s
+    assert speed.max() < 0.05  # measured 0.001 m/s
 
 
 def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):

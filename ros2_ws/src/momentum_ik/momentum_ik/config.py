@@ -110,6 +110,8 @@ class WbcConfig:
         w_angular_momentum: weight of the centroidal angular-momentum rate task, when a
             reference is given [1/(N·m)²] (0: off).
         kp_angular_momentum: its gain [1/s].
+        w_contact_soft: weight of the stance rows when the hard QP is infeasible and they are
+            retried as a cost (0: no retry, the failure is raised) [1/(m/s²)²].
         w_force_plan: weight pulling the contact forces toward the MPC's, when given [1/N²].
             1e-3 let the torso and joint tasks shift the launch's load onto the heels (the toes
             lifted); 0.1 follows the MPC's forces to a few N.
@@ -138,6 +140,7 @@ class WbcConfig:
     w_force: float = 1e-6
     w_force_plan: float = 0.1
     w_angular_momentum: float = 0.0
+    w_contact_soft: float = 1e4
     kp_angular_momentum: float = 20.0
     kp_torso_position: float = 100.0
     kd_torso_position: float = 20.0

@@ -97,6 +97,7 @@ class WbcOutput:
         f_W: contact forces (4, 3) [N].
         solve_time: wall time of the ProxQP update + solve [s].
         iterations: ProxQP iterations.
+        soft_contact: the hard QP was infeasible and the stance rows were solved as a cost.
     """
 
     tau: np.ndarray
@@ -105,6 +106,7 @@ class WbcOutput:
     f_W: np.ndarray
     solve_time: float
     iterations: int
+    soft_contact: bool = False
 
 
 @dataclass(frozen=True)
@@ -132,12 +134,12 @@ def _rotation_error_W(R_WB: np.ndarray, R_WB_ref: np.ndarray) -> np.ndarray:
 class _ModeQp:
     """The dense QP of one contact mode (which feet stand), set up once and warm-started."""
 
-    def __init__(self, nv: int, feet: tuple[bool, bool], n_tau: int, config: WbcConfig) -> None:
+    def __init__(self, nv: int, feet: tuple[bool, bool], n_tau: int, config: WbcConfig, soft: bool = False) -> None:
         self.feet = feet
         self.points = [i for f, pts in enumerate(FEET) if feet[f] for i in pts]
         self.n_f = 3 * len(self.points)
         self.n = nv + self.n_f
-        self.n_eq = 6 + ROWS_PER_FOOT * sum(feet)
+        self.n_eq = 6 + (0 if soft else ROWS_PER_FOOT * sum(feet))
         self.n_in = n_tau + 5 * len(self.points)  # torques; 4 pyramid edges + f_z ≤ f_max per point
         self.qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         self.qp.settings.eps_abs = config.eps
@@ -197,7 +199,7 @@ class WholeBodyController:
         self.tau_max = kuavo.torque_limits * c.torque_margin
         self.pd_kp = c.pd_kp.for_joints(kuavo.joint_names)
         self.pd_kd = c.pd_kd.for_joints(kuavo.joint_names)
-        self._modes: dict[tuple[bool, bool], _ModeQp] = {}
+        self._modes: dict[tuple, _ModeQp] = {}  # (left, right) stance, and ((left, right), "soft")
         self.weight = kuavo.total_mass * 9.81
 
     # -- one tick ----------------------------------------------------------------------
@@ -230,8 +232,12 @@ class WholeBodyController:
         mode, nv, act = qp.mode, self.nv, self.actuated
         started = time.perf_counter()
         results = mode.solve(qp.H, qp.g, qp.A, qp.b, qp.C, qp.lower, qp.upper)
-        elapsed = time.perf_counter() - started
         status = results.info.status
+        soft = False
+        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and self.config.w_contact_soft > 0 and mode.points:
+            results, soft = self._solve_soft(qp), True
+            status = results.info.status
+        elapsed = time.perf_counter() - started
         x = np.asarray(results.x)
         if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
             raise WbcFailed(str(status).rsplit(".", 1)[-1])
@@ -244,7 +250,27 @@ class WholeBodyController:
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         pd = self.pd_kp * pin.difference(self.model, q, ref.q)[act] + self.pd_kd * (ref.v[act] - v[act])
         tau = np.clip(tau_qp + pd, -self.tau_max, self.tau_max)
-        return WbcOutput(tau, tau_qp, qdd, f_W, elapsed, int(results.info.iter))
+        return WbcOutput(tau, tau_qp, qdd, f_W, elapsed, int(results.info.iter), soft)
+
+    def _solve_soft(self, qp: WbcQp):
+        """The same QP with the stance rows as a cost (weight ``w_contact_soft``) instead of equalities.
+
+        With the feet free to accelerate the QP is always feasible (f = 0 and the passive
+        dynamics satisfy every constraint). It answers the ticks where the hard QP is infeasible:
+        feet already leaving the ground at takeoff (0.2–0.9 m/s, joints at 15–33 rad/s) while the
+        measured-contact debounce still counts them as stance.
+        """
+        mode = qp.mode
+        key = (mode.feet, "soft")
+        soft = self._modes.get(key)
+        if soft is None:
+            soft = self._modes[key] = _ModeQp(self.nv, mode.feet, len(self.actuated), self.config, soft=True)
+        w = self.config.w_contact_soft
+        rows_A, rows_b = qp.A[6:], qp.b[6:]
+        H = qp.H + w * rows_A.T @ rows_A
+        g = qp.g - w * rows_A.T @ rows_b
+        soft.f_previous = mode.f_previous
+        return soft.solve(H, g, qp.A[:6], qp.b[:6], qp.C, qp.lower, qp.upper)
 
     def build(self, q: np.ndarray, v: np.ndarray, ref: WbcReference) -> WbcQp:
         """The QP of this tick (validated inputs; nothing solved)."""

@@ -126,14 +126,33 @@ def test_stance_forces_stay_in_the_friction_pyramid(kuavo):
 
 
 def test_an_infeasible_qp_is_a_typed_failure_and_damping_is_the_safe_mode(kuavo):
-    # Without contact forces (f_max = 0) and with 1 % of the peak torque, the feet cannot stay put.
-    wbc = WholeBodyController(kuavo, WbcConfig(torque_margin=0.01, f_max=0.0))
+    # Without contact forces (f_max = 0) and with 1 % of the peak torque, the feet cannot stay put;
+    # with the soft-contact retry switched off the failure is raised.
+    wbc = WholeBodyController(kuavo, WbcConfig(torque_margin=0.01, f_max=0.0, w_contact_soft=0.0))
     q, v = kuavo.q_nominal.copy(), np.zeros(16)
     with pytest.raises(WbcFailed) as failure:
         wbc.solve(q, v, WbcReference(q, v, np.zeros(16), STANCE))
     assert failure.value.status in ("PROXQP_PRIMAL_INFEASIBLE", "PROXQP_MAX_ITER_REACHED")
     safe = WholeBodyController(kuavo)
     np.testing.assert_allclose(safe.damping_torques(np.full(16, 1.0)), -safe.config.damping * np.ones(10))
+
+
+def test_infeasible_stance_rows_are_retried_as_a_cost(kuavo):
+    """The same infeasible stance: the retry drops the stance equalities into the cost and solves."""
+    config = WbcConfig(torque_margin=0.01, f_max=0.0)
+    wbc = WholeBodyController(kuavo, config)
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    out = wbc.solve(q, v, WbcReference(q, v, np.zeros(16), STANCE))
+    assert out.soft_contact
+    np.testing.assert_allclose(out.f_W, 0.0, atol=1e-6)  # f_max = 0 still holds
+    assert np.all(np.abs(out.tau_qp) <= 0.01 * kuavo.torque_limits + 1e-6)  # and so do the torque limits
+    model, data = kuavo.pin_model, kuavo.pin_model.createData()
+    b = pin.nonLinearEffects(model, data, q, v)
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_allclose(M[:6] @ out.qdd + b[:6], 0.0, atol=1e-5)  # the floating-base rows still hold
+    fine = WholeBodyController(kuavo).solve(q, v, WbcReference(q, v, np.zeros(16), STANCE))
+    assert not fine.soft_contact  # a feasible stance never takes the retry
 
 
 def test_bad_inputs_are_rejected(kuavo):
