@@ -34,7 +34,7 @@ def test_the_robot_launches_and_flies(trace):
     flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
     assert flight.sum() * 0.002 >= 0.09  # both feet in the air (measured 0.104 s)
     assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.04  # measured 0.057 m (plan: 0.134 m)
-    assert trace.sole_height.min(axis=1).max() > 0.02  # both feet off the ground (measured 0.031 m)
+    assert trace.sole_height.min(axis=1).max() > 0.02  # both feet off the ground (measured 0.026 m)
 
 
 def test_the_launch_keeps_the_torso_level(trace):
@@ -47,12 +47,12 @@ def test_the_launch_keeps_the_torso_level(trace):
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    assert trace.tilt_deg.max() < 15.0  # measured 8.5° (after touchdown)
+    assert trace.tilt_deg.max() < 15.0  # measured 13.1° (after touchdown)
     end = trace.t > trace.t[-1] - 0.3
     assert trace.contact[end].all()  # both feet down for the last 0.3 s
-    assert trace.tilt_deg[end].max() < 2.0  # measured 1.49°
+    assert trace.tilt_deg[end].max() < 2.0  # measured 1.37°
     speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / 0.002
-    assert speed.max() < 0.05  # measured 0.001 m/s
+    assert speed.max() < 0.05  # measured < 0.001 m/s
 
 
 def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):

@@ -88,12 +88,21 @@ class LandingGains:
         kd_xi: k_d^ξ on its rate [s].
         kp_theta: k_p^θ on the landing direction [-].
         kd_theta: k_d^θ on its rate [s].
+        max_direction_correction: bound on ‖θ^des/‖θ^des‖ − θ^mpc‖, the feedback's turn of the
+            landing direction [-] (≈ rad; 0: no bound). Not in the paper: in flight the legs'
+            own motion enters θ̇^est, and k_d^θ θ̇^est turned the target by more than the
+            direction itself (heel targets above the CoM). Measured, in-place jump with sensor
+            noise, seeds 0–7, two runs each: 3 and 2 of 8 land with the bounds, 0 and 1 of 8
+            without (the runs differ by numpy's summation-order noise, amplified by the jump).
+        max_length_correction: bound on |‖ξ^des‖ − ‖ξ^mpc‖| [m] (0: no bound).
     """
 
     kp_xi: float = 0.1
     kd_xi: float = 0.03
     kp_theta: float = 0.5
     kd_theta: float = 0.2
+    max_direction_correction: float = 0.2
+    max_length_correction: float = 0.05
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,10 @@ the CoM to the contact point, the direction Eq. (22)'s last line places the foot
     θ^des = θ^mpc + k_p^θ (θ^mpc − θ^est) + k_d^θ (θ̇^mpc − θ̇^est)          (22)
     ρ^des = r^est + ‖ξ^des‖ θ^des / ‖θ^des‖
 
-with θ̇ = −(I − θθᵀ) ξ̇ / ‖ξ‖. The paper names θ an Euler-angle vector in Eq. (11)'s text but
+with θ̇ = −(I − θθᵀ) ξ̇ / ‖ξ‖. Our addition: the feedback's correction is bounded, the
+direction θ^des/‖θ^des‖ to within ``max_direction_correction`` of θ^mpc and the length
+‖ξ^des‖ to within ``max_length_correction`` of ‖ξ^mpc‖ (:class:`~momentum_ik.config.LandingGains`
+says why). The paper names θ an Euler-angle vector in Eq. (11)'s text but
 uses it as a direction in Eq. (22); the direction reading is the one that makes ρ^des a
 point. The law does not define ρ̇^des; we feed forward ṙ^est − ξ̇^mpc (the foot moves with
 the CoM plus the planned leg motion), and Eq. (20) corrects the remaining position error.
@@ -89,5 +92,16 @@ class LandingController:
         xi_des = xi_mpc + self.kp_xi * (xi_mpc - xi_est) + self.kd_xi * (xid_mpc - xid_est)
         theta_des = theta_mpc + self.kp_theta * (theta_mpc - theta_est) + self.kd_theta * (thetad_mpc - thetad_est)
         length = np.linalg.norm(xi_des, axis=1, keepdims=True)
-        rho_des = r_est + length * theta_des / np.linalg.norm(theta_des, axis=1, keepdims=True)
+        direction = theta_des / np.linalg.norm(theta_des, axis=1, keepdims=True)
+        g = self.gains
+        if g.max_direction_correction > 0:
+            turn = direction - theta_mpc
+            size = np.linalg.norm(turn, axis=1, keepdims=True)
+            turn *= np.minimum(1.0, g.max_direction_correction / np.maximum(size, 1e-12))
+            direction = theta_mpc + turn
+            direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        if g.max_length_correction > 0:
+            nominal = np.linalg.norm(xi_mpc, axis=1, keepdims=True)
+            length = np.clip(length, nominal - g.max_length_correction, nominal + g.max_length_correction)
+        rho_des = r_est + length * direction
         return LandingTargets(p_W_contacts=rho_des, v_W_contacts=rd_est - xid_mpc)

@@ -56,6 +56,30 @@ def test_velocity_feedback_by_hand():
     np.testing.assert_allclose(out.v_W_contacts, points([0.2, 0.0, 0.0]), atol=1e-12)
 
 
+def test_large_corrections_are_bounded():
+    """A fast-swinging estimated leg (ξ̇^est = (3, 0, 0) m/s, ‖ξ‖ = 0.6): Eq. (22) alone turns the
+    target by k_d θ̇ = 1.0 (more than the direction itself); the bounds keep it within 0.2 of θ^mpc
+    and the length within 0.05 m of ‖ξ^mpc‖."""
+    r = np.array([0.0, 0.0, 1.0])
+    rho = points([0, 0, 0.4])
+    args = (r, np.array([3.0, 0, 0]), rho, ZERO43, r, ZERO3, rho, ZERO43)
+    free = LandingController(LandingGains(max_direction_correction=0.0, max_length_correction=0.0)).targets(*args)
+    bounded = LandingController().targets(*args)
+    theta_mpc = np.array([0.0, 0.0, -1.0])
+
+    def turn(out):
+        direction = out.p_W_contacts - r
+        return np.linalg.norm(direction / np.linalg.norm(direction, axis=1, keepdims=True) - theta_mpc, axis=1)
+
+    assert turn(free).min() > 0.5  # unbounded: the target swings far off the planned direction
+    assert np.all(
+        (turn(bounded) > 0.19) & (turn(bounded) <= 0.2 + 1e-12)
+    )  # the bound is active (0.197 after normalising)
+    lengths = np.linalg.norm(bounded.p_W_contacts - r, axis=1)
+    assert np.all(np.abs(lengths - 0.6) <= 0.05 + 1e-12)
+    np.testing.assert_allclose(bounded.v_W_contacts, free.v_W_contacts)  # the feedforward is unchanged
+
+
 def test_direction_rate_matches_finite_differences():
     rng = np.random.default_rng(0)
     xi, xid = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
