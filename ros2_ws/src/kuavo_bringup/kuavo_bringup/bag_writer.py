@@ -4,7 +4,7 @@ ROS-free: the in-process loop builds its messages with the same codecs the nodes
 (the message packages' Python classes, no middleware), and this module converts them
 field by field into ``rosbags`` messages and serialises them to CDR. The bag therefore
 has the topics, types and QoS the node graph's recorder writes, and ``./kuavo review``,
-rosbag2 and Foxglove read both alike.
+rosbag2 and Foxglove read both alike. :class:`RunRecorder` is the in-process loop's use of it.
 """
 
 from __future__ import annotations
@@ -12,26 +12,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
-_ZERO = QosTime(sec=0, nsec=0)
-
-
-def offered_qos(latched: bool) -> Qos:
-    """What the graph's publishers offer: reliable, volatile depth 10 (latched: transient-local depth 1)."""
-    return Qos(
-        history=QosHistory.KEEP_LAST,
-        depth=1 if latched else 10,
-        reliability=QosReliability.RELIABLE,
-        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
-        deadline=_ZERO,
-        lifespan=_ZERO,
-        liveliness=QosLiveliness.AUTOMATIC,
-        liveliness_lease_duration=_ZERO,
-        avoid_ros_namespace_conventions=False,
-    )
+from kuavo_description.model import KuavoModel
+from kuavo_sim_bridge import codec
+from kuavo_sim_bridge.bag_format import offered_qos
 
 
 def type_name(msg: object) -> str:
@@ -99,3 +88,45 @@ class BagWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class RunRecorder:
+    """The in-process run as the node graph would record it (the sim bridge's codecs).
+
+    Topics: /joint_states, /ground_truth/odom, /odom (the estimate the controllers used),
+    /foot_contact/{l,r}_sole, /joint_commands (applied torques) at the control rate;
+    /diagnostics from ``jump_supervisor`` (phase, jump number) on every change and at 20 Hz;
+    /robot_description (latched).
+    """
+
+    def __init__(self, path: Path, kuavo: KuavoModel) -> None:
+        self.kuavo = kuavo
+        self.bag = BagWriter(path)
+        self.bag.write("/robot_description", String(data=kuavo.urdf_path.read_text()), 0, latched=True)
+        self._last_status: tuple | None = None
+        self._last_status_time = -np.inf
+
+    def tick(self, frame, q, v, tau, phase: str, jump: int, fall_reason: str) -> None:
+        t = frame.time
+        ns = round(t * 1e9)
+        write = self.bag.write
+        write("/joint_states", codec.joint_state(frame, self.kuavo.joint_names), ns)
+        write("/ground_truth/odom", codec.ground_truth_odometry(frame), ns)
+        write("/odom", codec.odometry(t, q[0:3], q[3:7], v[0:3], v[3:6], "odom"), ns)
+        for sole in ("l_sole", "r_sole"):
+            write(f"/foot_contact/{sole}", codec.foot_wrench(frame, sole), ns)
+        command = JointState(name=list(self.kuavo.joint_names), effort=np.asarray(tau, dtype=float).tolist())
+        command.header.stamp = codec.to_time(t)
+        write("/joint_commands", command, ns)
+        key = (phase, jump, fall_reason)
+        if key != self._last_status or t - self._last_status_time >= 0.05 - 1e-9:
+            level = DiagnosticStatus.ERROR if fall_reason else DiagnosticStatus.OK
+            status = DiagnosticStatus(level=level, name="jump_supervisor", message=fall_reason or phase)
+            status.values = [KeyValue(key="phase", value=phase), KeyValue(key="jump", value=str(jump))]
+            array = DiagnosticArray(status=[status])
+            array.header.stamp = codec.to_time(t)
+            write("/diagnostics", array, ns)
+            self._last_status, self._last_status_time = key, t
+
+    def close(self) -> None:
+        self.bag.close()

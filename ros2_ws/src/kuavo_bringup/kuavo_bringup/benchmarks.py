@@ -172,6 +172,20 @@ def bench_planner(quick: bool) -> list[BenchResult]:
     return results
 
 
+def real_time_iterations(solver, windows, ticks, state) -> np.ndarray:
+    """Wall times [s] of one SQP iteration per tick from the previous solution shifted by a
+    knot; the first tick is solved to convergence and not counted."""
+    previous, times = None, []
+    for t in ticks:
+        ref = windows.window(t)
+        if previous is None:
+            previous = solver.solve(state(ref), ref, max_iterations=30)
+            continue
+        previous = solver.solve(state(ref), ref, initial=previous.shifted(), max_iterations=1)
+        times.append(previous.stats["wall_time_s"])
+    return np.array(times)
+
+
 def bench_mpc(quick: bool) -> list[BenchResult]:
     """Eq. (17) along the in-place plan (states taken from the plan, 10 ms apart, through launch,
     flight and landing): the fast solver as real-time iterations (one SQP iteration from the
@@ -224,18 +238,11 @@ def bench_mpc(quick: bool) -> list[BenchResult]:
                 notes=f"cost within {100 * max(gaps, default=0):.3f} % of IPOPT",
             )
         )
-        previous, rti = None, []
-        for t in ticks:
-            ref = windows.window(t)
-            if previous is None:
-                previous = fast.solve(state(ref), ref, max_iterations=30)
-                continue
-            previous = fast.solve(state(ref), ref, initial=previous.shifted(), max_iterations=1)
-            rti.append(previous.stats["wall_time_s"])
+        rti = real_time_iterations(fast, windows, ticks, state)
         results.append(
             summarise(
                 f"mpc fast real-time iteration {model}",
-                np.array(rti),
+                rti,
                 "ms",
                 paper=20.0,
                 reference_median=reference_median.get(model, 0.0) * 1e3 or None,
@@ -271,18 +278,10 @@ def bench_mpc(quick: bool) -> list[BenchResult]:
                     notes=f"same QP, 5224 variables, eps 1e-3: {status}",
                 )
             )  # fmt: skip
-            rti_ddp, previous = [], None
-            slow = FastMpc(config, kuavo, lq_solver="boxfddp")
-            for t in ticks:
-                ref = windows.window(t)
-                if previous is None:
-                    previous = slow.solve(state(ref), ref, max_iterations=30)
-                    continue
-                previous = slow.solve(state(ref), ref, initial=previous.shifted(), max_iterations=1)
-                rti_ddp.append(previous.stats["wall_time_s"])
+            rti_ddp = real_time_iterations(FastMpc(config, kuavo, lq_solver="boxfddp"), windows, ticks, state)
             results.append(
                 summarise(
-                    "mpc fast real-time iteration cdm, boxfddp LQ", np.array(rti_ddp), "ms", paper=20.0,
+                    "mpc fast real-time iteration cdm, boxfddp LQ", rti_ddp, "ms", paper=20.0,
                     notes="the same real-time iterations with crocoddyl BoxFDDP for the LQ subproblem",
                 )
             )  # fmt: skip

@@ -234,7 +234,7 @@ def run_jumps(
     """Run the scenario; deterministic for a given scenario (lockstep by construction).
 
     ``bag``: also record the run there as a rosbag2 MCAP bag with the node graph's topics
-    (:class:`RunRecorder`), for ``./kuavo review``, rosbag2 and Foxglove. ``progress(t, phase,
+    (:class:`kuavo_bringup.bag_writer.RunRecorder`), for ``./kuavo review``, rosbag2 and Foxglove. ``progress(t, phase,
     jump)`` is called every control tick (a caller that prints throttles itself).
     """
     kuavo = kuavo or load_kuavo()
@@ -260,7 +260,11 @@ def run_jumps(
         return q, v
 
     q, v = measure(frame)
-    recorder = RunRecorder(bag, kuavo) if bag is not None else None
+    recorder = None
+    if bag is not None:
+        from kuavo_bringup.bag_writer import RunRecorder
+
+        recorder = RunRecorder(bag, kuavo)
     # Plans placed where the robot stands now; later jumps start from the same spot (in place)
     # or where the previous one ends.
     jumps, t_next, q_place = [], s.first_jump_at, q.copy()
@@ -381,57 +385,6 @@ def run_jumps(
         control_time=np.array(rec["control"]),
         wbc_failures=failures,
     )
-
-
-class RunRecorder:
-    """The in-process run as the node graph would record it (the sim bridge's codecs).
-
-    Topics: /joint_states, /ground_truth/odom, /odom (the estimate the controllers used),
-    /foot_contact/{l,r}_sole, /joint_commands (applied torques) at the control rate;
-    /diagnostics from ``jump_supervisor`` (phase, jump number) on every change and at 20 Hz;
-    /robot_description (latched).
-    """
-
-    def __init__(self, path: Path, kuavo: KuavoModel) -> None:
-        from std_msgs.msg import String
-
-        from kuavo_bringup.bag_writer import BagWriter
-
-        self.kuavo = kuavo
-        self.bag = BagWriter(path)
-        self.bag.write("/robot_description", String(data=kuavo.urdf_path.read_text()), 0, latched=True)
-        self._last_status: tuple | None = None
-        self._last_status_time = -np.inf
-
-    def tick(self, frame, q, v, tau, phase: str, jump: int, fall_reason: str) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        from sensor_msgs.msg import JointState
-
-        from kuavo_sim_bridge import codec
-
-        t = frame.time
-        ns = round(t * 1e9)
-        write = self.bag.write
-        write("/joint_states", codec.joint_state(frame, self.kuavo.joint_names), ns)
-        write("/ground_truth/odom", codec.ground_truth_odometry(frame), ns)
-        write("/odom", codec.odometry(t, q[0:3], q[3:7], v[0:3], v[3:6], "odom"), ns)
-        for sole in ("l_sole", "r_sole"):
-            write(f"/foot_contact/{sole}", codec.foot_wrench(frame, sole), ns)
-        command = JointState(name=list(self.kuavo.joint_names), effort=np.asarray(tau, dtype=float).tolist())
-        command.header.stamp = codec.to_time(t)
-        write("/joint_commands", command, ns)
-        key = (phase, jump, fall_reason)
-        if key != self._last_status or t - self._last_status_time >= 0.05 - 1e-9:
-            level = DiagnosticStatus.ERROR if fall_reason else DiagnosticStatus.OK
-            status = DiagnosticStatus(level=level, name="jump_supervisor", message=fall_reason or phase)
-            status.values = [KeyValue(key="phase", value=phase), KeyValue(key="jump", value=str(jump))]
-            array = DiagnosticArray(status=[status])
-            array.header.stamp = codec.to_time(t)
-            write("/diagnostics", array, ns)
-            self._last_status, self._last_status_time = key, t
-
-    def close(self) -> None:
-        self.bag.close()
 
 
 def _config(name: str, overrides: dict):

@@ -29,28 +29,13 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, run_node
+from kuavo_sim_bridge.bag_format import offered_qos
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
-
-
-def bag_qos(latched: bool, depth: int) -> Qos:
-    zero = QosTime(sec=0, nsec=0)
-    return Qos(
-        history=QosHistory.KEEP_LAST,
-        depth=depth,
-        reliability=QosReliability.RELIABLE,
-        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
-        deadline=zero,
-        lifespan=zero,
-        liveliness=QosLiveliness.AUTOMATIC,
-        liveliness_lease_duration=zero,
-        avoid_ros_namespace_conventions=False,
-    )
 
 
 def message_class(type_name: str) -> type:
@@ -108,7 +93,7 @@ class RecorderNode(Node):
                 type_name,
                 typestore=self.typestore,
                 serialization_format="cdr",
-                offered_qos_profiles=[bag_qos(latched, 1 if latched else 10)],
+                offered_qos_profiles=[offered_qos(latched)],
             )
             self.counts[topic] = 0
             self.subscriptions_by_topic[topic] = self.create_subscription(
