@@ -25,6 +25,7 @@ setup(
         "console_scripts": [
             "plan_library = cdm_planner.library:main",
             "planner_node = cdm_planner.planner_node:main",
+            "supervisor_node = cdm_planner.supervisor_node:main",
         ]
     },
 )

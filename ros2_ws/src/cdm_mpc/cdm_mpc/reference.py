@@ -76,3 +76,37 @@ class PlanReference:
             L=self.L[idx],
             f=self.f[idx],
         )
+
+
+class LandingReference:
+    """Stand up where the robot touched down: the MPC's reference after a measured touchdown.
+
+    The CoM rises (or sinks) from its touchdown height to the standing height ``z_stand``
+    over ``rise`` seconds (a smoothstep, with its velocity), above the touchdown point, feet
+    where they landed, zero momentum. The plan's own landing assumes the plan's touchdown
+    height and crouch; a lower or earlier landing tracked along it was driven back up into
+    the air.
+    """
+
+    def __init__(self, state, t_touchdown: float, z_stand: float, config: MpcConfig, rise: float = 0.6) -> None:
+        self.state, self.t0, self.z_stand, self.config, self.rise = state, t_touchdown, z_stand, config, rise
+        self.rho = state.rho.copy()
+        self.rho[:, 2] = 0.0
+
+    def window(self, t: float) -> MpcReference:
+        c = self.config
+        n = c.knots + 1
+        s = np.clip((t + np.arange(n) * c.dt - self.t0) / self.rise, 0.0, 1.0)
+        z0 = float(self.state.r[2])
+        r = np.tile(self.state.r, (n, 1))
+        r[:, 2] = z0 + (self.z_stand - z0) * (3 * s**2 - 2 * s**3)
+        rd = np.zeros((n, 3))
+        rd[:, 2] = (self.z_stand - z0) * (6 * s - 6 * s**2) / self.rise
+        return MpcReference(
+            r=r,
+            rd=rd,
+            h=np.zeros((n, 3)),
+            rho=np.tile(self.rho, (n, 1, 1)),
+            contact=np.ones((n, 4), dtype=bool),
+            L_final=np.array([0.0, 0.0, float(self.state.L[2])]),
+        )

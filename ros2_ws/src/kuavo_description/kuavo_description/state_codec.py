@@ -72,9 +72,10 @@ class StampMatcher:
         self.pending: dict[int, dict] = {}
         self.dropped = 0
 
-    def add(self, key: str, msg) -> tuple[int, dict] | None:
-        """Add one message; returns (stamp_ns, {key: msg}) when its tick became complete."""
-        stamp = stamp_ns(msg)
+    def add(self, key: str, msg, stamp: int | None = None) -> tuple[int, dict] | None:
+        """Add one message (stamped by its header, or ``stamp`` [ns] for a header-less payload);
+        returns (stamp_ns, {key: msg}) when its tick became complete."""
+        stamp = stamp_ns(msg) if stamp is None else int(stamp)
         slot = self.pending.setdefault(stamp, {})
         slot[key] = msg
         if len(slot) == len(self.keys):
@@ -97,9 +98,9 @@ class PendingTicks:
         self.matcher = StampMatcher(keys, max_pending)
         self.waiting: list[tuple[int, float, dict]] = []  # (stamp [ns], arrival [s, wall], messages)
 
-    def add(self, key: str, msg, now: float) -> bool:
+    def add(self, key: str, msg, now: float, stamp: int | None = None) -> bool:
         """Add one message received at wall time ``now``; True when it completed a tick."""
-        complete = self.matcher.add(key, msg)
+        complete = self.matcher.add(key, msg, stamp)
         if complete is None:
             return False
         self.waiting.append((complete[0], now, complete[1]))

@@ -15,6 +15,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
+from kuavo_description.contact import sole_in_contact
 from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, run_node
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
@@ -76,7 +77,7 @@ class EstimatorNode(Node):
         try:
             q, qd = codec.joint_positions_velocities(msgs["joints"], self.names)
             quat, gyro, accel = codec.imu_arrays(msgs["imu"])
-            feet = [codec.wrench_arrays(msgs[s])[0][2] > self.contact_force_threshold for s in SOLES]
+            feet = [sole_in_contact(codec.wrench_arrays(msgs[s])[0], self.contact_force_threshold) for s in SOLES]
             state = self.estimator.update(dt, q, qd, quat, gyro, accel, np.repeat(feet, 2))
         except (codec.MessageRejected, EstimatorInputError) as exc:
             self.rejected += 1

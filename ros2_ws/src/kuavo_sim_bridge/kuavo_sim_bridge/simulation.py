@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from kuavo_description.contact import sole_in_contact
 from kuavo_description.model import KuavoModel, load_kuavo
 from kuavo_sim_bridge.config import SimConfig
 
@@ -276,10 +277,11 @@ class KuavoSim:
         out = {}
         for name, (force_W, torque_W) in sums.items():
             R_WS = d.site_xmat[self._sole_sites[name]].reshape(3, 3)
+            force_S = force_W @ R_WS
             out[name] = FootWrench(
-                force_S=force_W @ R_WS,
+                force_S=force_S,
                 torque_S=torque_W @ R_WS,
-                in_contact=bool(force_W[2] > self.config.contact_force_threshold),
+                in_contact=sole_in_contact(force_S, self.config.contact_force_threshold),
             )
         return out
 

@@ -1,19 +1,29 @@
 """/ik/reference: the whole-body reference as sensor_msgs/JointState (the one codec; no rclpy).
 
 Self-describing by name (any order; decoders look names up), ``header.stamp`` = the state
-tick the reference answers, ``header.frame_id`` = ``odom;version=1``:
+tick the reference answers, ``header.frame_id`` = ``odom;version=2``:
 
-* the 10 leg joints by their URDF names: position [rad], velocity [rad/s];
-* ``base/x``, ``base/y``, ``base/z``: base_link position in odom [m] and its linear
-  velocity in odom [m/s];
+* the 10 leg joints by their URDF names: position [rad], velocity [rad/s], effort =
+  reference acceleration [rad/s²];
+* ``base/x``, ``base/y``, ``base/z``: base_link position in odom [m], its linear
+  velocity in odom [m/s], effort = R_WB a_lin (Pinocchio's free-flyer acceleration in
+  odom axes) [m/s²];
 * ``base/rx``, ``base/ry``, ``base/rz``: base_link orientation as a rotation vector
-  (log of R_WB) [rad] and its angular velocity in odom [rad/s];
-* ``contact/l_heel`` … ``contact/r_toe``: position 1.0 in stance, 0.0 in flight; velocity 0.
+  (log of R_WB) [rad], its angular velocity in odom [rad/s], effort = R_WB a_ang [rad/s²];
+* ``contact/l_heel`` … ``contact/r_toe``: position 1.0 in stance, 0.0 in flight;
+* optional ``force/<point>/x|y|z``: the MPC's contact force for the WBC to track, in odom
+  [N] (position); present only when the WBC should track it;
+* optional ``momentum/x|y|z``: the centroidal angular momentum for the WBC to track
+  [N·m·s] (position); present only when the WBC should track it.
 
-``effort`` is empty. Round trip is exact to rounding of the rotation vector (1e-15).
+Velocity and effort are 0 where the table gives no meaning. ``effort`` is empty when the
+sender has no acceleration (the receiver then differences velocities). Round trip is
+exact to rounding of the rotation vector and of the base frame change (1e-15).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -22,9 +32,24 @@ from sensor_msgs.msg import JointState
 from kuavo_description.model import KuavoModel
 from kuavo_description.parameters import CONTACT_POINTS
 
-FRAME = "odom;version=1"
+FRAME = "odom;version=2"
 BASE_NAMES = ("base/x", "base/y", "base/z", "base/rx", "base/ry", "base/rz")
 CONTACT_NAMES = tuple(f"contact/{n}" for n in CONTACT_POINTS)
+FORCE_NAMES = tuple(f"force/{n}/{axis}" for n in CONTACT_POINTS for axis in "xyz")
+MOMENTUM_NAMES = ("momentum/x", "momentum/y", "momentum/z")
+
+
+@dataclass(frozen=True)
+class IkReference:
+    """A decoded /ik/reference (Pinocchio order; None where the message has none)."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    stance: np.ndarray
+    a: np.ndarray | None = None
+    f_W: np.ndarray | None = None  # (4, 3) [N]
+    h: np.ndarray | None = None  # (3,) [N·m·s]
 
 
 class ReferenceRejected(ValueError):
@@ -38,37 +63,60 @@ def _time(t: float):
     return msg
 
 
-def reference_to_msg(kuavo: KuavoModel, t: float, q: np.ndarray, v: np.ndarray, stance: np.ndarray) -> JointState:
-    """Encode (q, v) (Pinocchio order) and the stance flags, stamped t [s]."""
+def reference_to_msg(
+    kuavo: KuavoModel,
+    t: float,
+    q: np.ndarray,
+    v: np.ndarray,
+    stance: np.ndarray,
+    a: np.ndarray | None = None,
+    f_W: np.ndarray | None = None,
+    h: np.ndarray | None = None,
+) -> JointState:
+    """Encode (q, v, a) (Pinocchio order), the stance flags and the optional force and momentum targets at t [s]."""
     R_WB = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
     msg = JointState()
     msg.header.stamp = _time(t)
     msg.header.frame_id = FRAME
-    msg.name = [*kuavo.joint_names, *BASE_NAMES, *CONTACT_NAMES]
-    position = np.concatenate([q[kuavo.pin_q_index], q[0:3], pin.log3(R_WB), np.asarray(stance, dtype=float)])
-    velocity = np.concatenate([v[kuavo.pin_v_index], R_WB @ v[0:3], R_WB @ v[3:6], np.zeros(len(CONTACT_NAMES))])
-    msg.position = position.tolist()
-    msg.velocity = velocity.tolist()
+    names = [*kuavo.joint_names, *BASE_NAMES, *CONTACT_NAMES]
+    position = [q[kuavo.pin_q_index], q[0:3], pin.log3(R_WB), np.asarray(stance, dtype=float)]
+    velocity = [v[kuavo.pin_v_index], R_WB @ v[0:3], R_WB @ v[3:6], np.zeros(len(CONTACT_NAMES))]
+    effort = None if a is None else [a[kuavo.pin_v_index], R_WB @ a[0:3], R_WB @ a[3:6], np.zeros(len(CONTACT_NAMES))]
+    for extra_names, values in ((FORCE_NAMES, f_W), (MOMENTUM_NAMES, h)):
+        if values is not None:
+            names += extra_names
+            position.append(np.asarray(values, dtype=float).reshape(len(extra_names)))
+            velocity.append(np.zeros(len(extra_names)))
+            if effort is not None:
+                effort.append(np.zeros(len(extra_names)))
+    msg.name = names
+    msg.position = np.concatenate(position).tolist()
+    msg.velocity = np.concatenate(velocity).tolist()
+    msg.effort = [] if effort is None else np.concatenate(effort).tolist()
     return msg
 
 
-def msg_to_reference(kuavo: KuavoModel, msg: JointState) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-    """(t, q, v, stance) from a message; raises :class:`ReferenceRejected` with the reason."""
+def msg_to_reference(kuavo: KuavoModel, msg: JointState) -> IkReference:
+    """The reference in a message; raises :class:`ReferenceRejected` with the reason."""
     if msg.header.frame_id != FRAME:
         raise ReferenceRejected(f"frame_id must be {FRAME!r}, got {msg.header.frame_id!r}")
-    if len(msg.position) != len(msg.name) or len(msg.velocity) != len(msg.name):
+    n = len(msg.name)
+    if len(msg.position) != n or len(msg.velocity) != n or len(msg.effort) not in (0, n):
         raise ReferenceRejected(
-            f"{len(msg.name)} names but {len(msg.position)} positions and {len(msg.velocity)} velocities"
+            f"{n} names but {len(msg.position)} positions, {len(msg.velocity)} velocities "
+            f"and {len(msg.effort)} efforts (0 or one per name)"
         )
-    index = {n: i for i, n in enumerate(msg.name)}
+    index = {name: i for i, name in enumerate(msg.name)}
     wanted = (*kuavo.joint_names, *BASE_NAMES, *CONTACT_NAMES)
-    missing = [n for n in wanted if n not in index]
+    missing = [name for name in wanted if name not in index]
     if missing:
         raise ReferenceRejected(f"reference lacks {missing}")
-    rows = [index[n] for n in wanted]
-    position, velocity = np.asarray(msg.position)[rows], np.asarray(msg.velocity)[rows]
-    if not (np.all(np.isfinite(position)) and np.all(np.isfinite(velocity))):
+    all_position, all_velocity = np.asarray(msg.position, dtype=float), np.asarray(msg.velocity, dtype=float)
+    all_effort = np.asarray(msg.effort, dtype=float)
+    if not all(np.all(np.isfinite(x)) for x in (all_position, all_velocity, all_effort)):
         raise ReferenceRejected("reference has non-finite values")
+    rows = [index[name] for name in wanted]
+    position, velocity = all_position[rows], all_velocity[rows]
     nj = len(kuavo.joint_names)
     R_WB = pin.exp3(position[nj + 3 : nj + 6])
     q = np.zeros(kuavo.pin_model.nq)
@@ -79,6 +127,20 @@ def msg_to_reference(kuavo: KuavoModel, msg: JointState) -> tuple[float, np.ndar
     v[0:3] = R_WB.T @ velocity[nj : nj + 3]
     v[3:6] = R_WB.T @ velocity[nj + 3 : nj + 6]
     v[kuavo.pin_v_index] = velocity[:nj]
+    a = None
+    if all_effort.size:
+        effort = all_effort[rows]
+        a = np.zeros(kuavo.pin_model.nv)
+        a[0:3] = R_WB.T @ effort[nj : nj + 3]
+        a[3:6] = R_WB.T @ effort[nj + 3 : nj + 6]
+        a[kuavo.pin_v_index] = effort[:nj]
+    optional = {}
+    for key, names in (("f_W", FORCE_NAMES), ("h", MOMENTUM_NAMES)):
+        present = [name in index for name in names]
+        if any(present) and not all(present):
+            raise ReferenceRejected(f"reference has some but not all of {names}")
+        optional[key] = all_position[[index[name] for name in names]].copy() if all(present) else None
+    f_W = None if optional["f_W"] is None else optional["f_W"].reshape(4, 3)
     stance = position[nj + 6 :] > 0.5
     t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-    return t, q, v, stance
+    return IkReference(t, q, v, stance, a, f_W, optional["h"])

@@ -22,11 +22,19 @@ def test_reference_round_trip(kuavo):
     q = kuavo.random_configuration(rng)
     v = rng.normal(size=16)
     stance = np.array([True, True, False, False])
-    t, q2, v2, stance2 = ik_codec.msg_to_reference(kuavo, ik_codec.reference_to_msg(kuavo, 12.346, q, v, stance))
-    assert t == pytest.approx(12.346, abs=1e-9)
-    np.testing.assert_allclose(pin.difference(kuavo.pin_model, q, q2), 0.0, atol=1e-12)
-    np.testing.assert_allclose(v2, v, atol=1e-12)
-    np.testing.assert_array_equal(stance2, stance)
+    ref = ik_codec.msg_to_reference(kuavo, ik_codec.reference_to_msg(kuavo, 12.346, q, v, stance))
+    assert ref.t == pytest.approx(12.346, abs=1e-9)
+    np.testing.assert_allclose(pin.difference(kuavo.pin_model, q, ref.q), 0.0, atol=1e-12)
+    np.testing.assert_allclose(ref.v, v, atol=1e-12)
+    np.testing.assert_array_equal(ref.stance, stance)
+    assert ref.a is None and ref.f_W is None and ref.h is None
+    # With the acceleration and the WBC's force and momentum targets.
+    a, f_W, h = rng.normal(size=16), rng.normal(size=(4, 3)) * 100.0, rng.normal(size=3)
+    full = ik_codec.msg_to_reference(kuavo, ik_codec.reference_to_msg(kuavo, 1.0, q, v, stance, a, f_W, h))
+    np.testing.assert_allclose(full.a, a, atol=1e-12)
+    np.testing.assert_array_equal(full.f_W, f_W)
+    np.testing.assert_array_equal(full.h, h)
+    np.testing.assert_allclose(full.v, v, atol=1e-12)
 
 
 def test_reference_rejections(kuavo):
@@ -41,6 +49,12 @@ def test_reference_rejections(kuavo):
         ),
         "positions": lambda m: setattr(m, "position", m.position[:-1]),
         "non-finite": lambda m: setattr(m, "velocity", [float("nan"), *list(m.velocity[1:])]),
+        "efforts": lambda m: setattr(m, "effort", [0.0]),
+        "some but not all": lambda m: (
+            setattr(m, "name", [*m.name, "momentum/x"]),
+            setattr(m, "position", [*m.position, 1.0]),
+            setattr(m, "velocity", [*m.velocity, 0.0]),
+        ),
     }
     for reason, spoil in cases.items():
         msg = ik_codec.reference_to_msg(kuavo, 1.0, q, v, np.ones(4, bool))

@@ -1,0 +1,89 @@
+"""The MPC stage of the jumping loop: which reference, which warm start, per MPC tick (ROS-free).
+
+Driven by the supervisor's :class:`~cdm_planner.supervisor.PhaseState`, shared by the
+in-process loop and ``mpc_node`` (supervised), so both solve the same problems:
+
+* a jump's first MPC tick solves cold (``cold_iterations``) on its plan
+  (:class:`~cdm_mpc.reference.PlanReference`), later ticks one real-time iteration
+  (``iterations``) from the previous solution shifted by one knot;
+* in launch and flight the window is the plan's at plan time t − shift (the supervisor
+  re-aligns it at the measured takeoff);
+* from the measured touchdown on, :class:`~cdm_mpc.reference.LandingReference`: stand up
+  where the robot landed, to the plan's final CoM height.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cdm_mpc.fast_solver import FastMpc
+from cdm_mpc.problem import MpcInputError, MpcReference, MpcSolution
+from cdm_mpc.reference import LandingReference, PlanReference
+from cdm_planner.kinodynamic import Trajectory
+from cdm_planner.supervisor import PhaseState
+
+
+class JumpMpc:
+    def __init__(self, mpc: FastMpc, iterations: int = 1, cold_iterations: int = 10) -> None:
+        self.mpc, self.config = mpc, mpc.config
+        self.iterations, self.cold_iterations = iterations, cold_iterations
+        self.jump_id = 0
+        self.reference: PlanReference | None = None
+        self.landing: LandingReference | None = None
+        self.previous: MpcSolution | None = None
+
+    def window(self, t: float, state, phase: PhaseState, plan: Trajectory) -> MpcReference:
+        """The reference window of tick t (switches plan and landing references as the phase says)."""
+        if not phase.active:
+            raise MpcInputError(f"no jump is current at t={t:.3f} s: the jump MPC has nothing to track")
+        if phase.jump_id != self.jump_id or self.reference is None:
+            self.reference = PlanReference(plan, phase.t_start, self.config, self.mpc.dynamics.inertia)
+            self.jump_id, self.previous, self.landing = phase.jump_id, None, None
+        if phase.phase == "landing":
+            if self.landing is None:
+                self.landing = LandingReference(state, t, float(plan.r[-1, 2]), self.config)
+            return self.landing.window(t)
+        self.landing = None
+        return self.reference.window(t - phase.shift)
+
+    def solve(self, t: float, state, phase: PhaseState, plan: Trajectory) -> tuple[MpcSolution, MpcReference]:
+        """One MPC tick: (solution, the window it tracked). The solution is the next warm start."""
+        window = self.window(t, state, phase, plan)
+        warm = self.previous is not None
+        solution = self.mpc.solve(
+            state,
+            window,
+            initial=self.previous.shifted() if warm else None,
+            max_iterations=self.iterations if warm else self.cold_iterations,
+        )
+        if not (np.all(np.isfinite(solution.x)) and np.all(np.isfinite(solution.u))):
+            raise MpcInputError(f"non-finite MPC solution at t={t:.3f} s")
+        self.previous = solution
+        return solution, window
+
+
+
+def plan_channels(
+    mpc: FastMpc, solution: MpcSolution, contact: np.ndarray, t: float, **meta: object
+) -> tuple[dict[str, np.ndarray], dict[str, object]]:
+    """The /mpc/plan payload of a solution from the state at t (:mod:`cdm_planner.reference_codec` channels).
+
+    Channels, each (N+1, width) as the codec decodes them: t (from knot 0), stance, r, rd,
+    h, L, rho, f (inputs live on intervals: the last force is held for knot N); metadata
+    kind, state_stamp, t_start and ``meta``.
+    """
+    n = solution.x.shape[0]
+    f = np.einsum("ij,kpj->kpi", mpc.dynamics.edges, solution.beta)
+    f = np.vstack([f, f[-1:]])
+    channels = {
+        "t": np.arange(n) * mpc.config.dt,
+        "stance": np.asarray(contact).astype(float),
+        "r": solution.r,
+        "rd": solution.rd,
+        "h": solution.h,
+        "L": solution.L,
+        "rho": solution.rho.reshape(n, 12),
+        "f": f.reshape(n, 12),
+    }
+    channels = {name: np.asarray(values, dtype=float).reshape(n, -1) for name, values in channels.items()}
+    return channels, {"kind": "mpc_plan", "state_stamp": float(t), "t_start": float(t), **meta}

@@ -1,0 +1,180 @@
+"""The jump supervisor: the jump sequence and the phases, switched by measured contact (ROS-free).
+
+Phases: stance → launch → flight → landing → stance. A queued jump becomes current at its
+``t_start`` (launch); takeoff and touchdown are *measured* (debounced foot contact), and
+the plan's clock is re-aligned to them (``shift``), so an early or late touchdown is a
+touchdown. The landing ends when the plan's horizon, shifted, is over; then the next queued
+jump may start. The in-process loop and ``supervisor_node`` run this same object, and every
+consumer (MPC, IK, WBC) acts on its :class:`PhaseState` of the tick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdm_planner.kinodynamic import Trajectory
+
+PHASES = ("stance", "launch", "flight", "landing")
+
+
+@dataclass
+class JumpRecord:
+    """What happened in one jump (times in sim seconds, heights in m).
+
+    The supervisor fills name, jump_id, t_start, takeoff, touchdown and the CoM height before;
+    the run's analysis fills the rest from the trace.
+    """
+
+    name: str
+    t_start: float
+    jump_id: int = 0
+    takeoff: float | None = None
+    touchdown: float | None = None
+    com_height_before: float = float("nan")
+    com_apex: float = float("nan")
+    foot_clearance: float = 0.0
+    distance: float = 0.0
+    landed: bool = False  # touched down and not fallen before the next jump starts (or the run ends)
+
+
+@dataclass(frozen=True)
+class PhaseState:
+    """The supervisor's decision for one control tick (what /supervisor/phase carries).
+
+    Attributes:
+        stamp: the state tick [s].
+        phase: one of :data:`PHASES`.
+        contact: measured foot contact (left, right).
+        jump_id: the current jump's id (0: none current).
+        jumps: jumps started so far.
+        t_start: the current jump's plan start [s] (nan: none).
+        shift: plan time = t − t_start − shift [s].
+        active_since: the tick the current jump became current [s] (nan: none).
+        touchdown: the measured touchdown of the current jump [s] (nan: none yet).
+    """
+
+    stamp: float
+    phase: str
+    contact: np.ndarray
+    jump_id: int = 0
+    jumps: int = 0
+    t_start: float = math.nan
+    shift: float = 0.0
+    active_since: float = math.nan
+    touchdown: float = math.nan
+
+    @property
+    def active(self) -> bool:
+        """A jump is current (launch, flight or landing)."""
+        return self.jump_id != 0
+
+
+@dataclass(frozen=True)
+class QueuedJump:
+    name: str
+    plan: Trajectory  # placed in the world
+    t_start: float
+    jump_id: int
+
+
+class JumpSupervisor:
+    """Jump sequence and phases, switched by measured contact (debounced).
+
+    Takeoff: no foot in contact for ``debounce`` seconds, no earlier than ``early`` before
+    the plan's takeoff. Touchdown: a foot in contact for ``debounce`` seconds, no earlier
+    than ``min_flight`` after takeoff. MuJoCo's contacts flicker for a tick or two under the
+    launch's 2 m g push; without the debounce one flicker ended the push.
+    """
+
+    def __init__(
+        self,
+        jumps: list[tuple[str, Trajectory, float]] = (),
+        debounce: float = 0.006,
+        early: float = 0.05,
+        min_flight: float = 0.1,
+    ) -> None:
+        self.queue: list[QueuedJump] = []
+        self.current: QueuedJump | None = None
+        self.phase = "stance"
+        self.records: list[JumpRecord] = []
+        self.debounce, self.early, self.min_flight = debounce, early, min_flight
+        self._since: float | None = None  # when the awaited contact condition started holding
+        self.shift = 0.0  # plan time = t − t_start − shift: re-aligned at measured takeoff and touchdown
+        self.active_since = math.nan
+        self._next_id = 1
+        for name, plan, t_start in jumps:
+            self.add(name, plan, t_start)
+
+    def add(self, name: str, plan: Trajectory, t_start: float, jump_id: int | None = None) -> QueuedJump:
+        """Queue a placed plan to start at ``t_start`` [s] (after the jumps already queued)."""
+        if not math.isfinite(t_start):
+            raise ValueError(f"t_start must be finite, got {t_start}")
+        jump_id = self._next_id if jump_id is None else int(jump_id)
+        if jump_id <= 0:
+            raise ValueError(f"jump_id must be positive, got {jump_id}")
+        self._next_id = max(self._next_id, jump_id) + 1
+        queued = QueuedJump(name, plan, float(t_start), jump_id)
+        self.queue.append(queued)
+        return queued
+
+    def knows(self, jump_id: int) -> bool:
+        ids = [j.jump_id for j in self.queue] + [r.jump_id for r in self.records]
+        return jump_id in ids
+
+    def _held(self, condition: bool, t: float) -> bool:
+        if not condition:
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = t
+        return t - self._since >= self.debounce - 1e-9
+
+    def update(self, t: float, contact: np.ndarray, com_height: float = math.nan) -> str:
+        """Advance the phase at time t with the measured foot contact (left, right)."""
+        if self.current is None and self.queue and t >= self.queue[0].t_start:
+            self.current = self.queue.pop(0)
+            self.records.append(
+                JumpRecord(self.current.name, self.current.t_start, self.current.jump_id, com_height_before=com_height)
+            )
+            self.phase, self._since, self.shift, self.active_since = "launch", None, 0.0, t
+        if self.current is None:
+            return self.phase
+        plan, t_start = self.current.plan, self.current.t_start
+        record = self.records[-1]
+        # The plan's ballistic phase starts at its last stance knot (its force acts over the
+        # interval before it, explicit Euler) and ends at the first stance knot after the flight.
+        flight_knots = np.flatnonzero(~plan.stance)
+        takeoff_time = t_start + plan.t[flight_knots[0] - 1] if flight_knots.size else np.inf
+        touchdown_time = t_start + plan.t[flight_knots[-1] + 1] if flight_knots.size else np.inf
+        if self.phase == "launch":
+            if self._held(not contact.any(), t) and t >= takeoff_time - self.early:
+                self.phase, record.takeoff, self._since = "flight", t, None
+                self.shift = t - takeoff_time
+        elif self.phase == "flight":
+            if self._held(bool(contact.any()), t) and t - record.takeoff >= self.min_flight:
+                self.phase, record.touchdown, self._since = "landing", t, None
+                self.shift = t - touchdown_time  # the plan's landing starts now
+        elif self.phase == "landing" and t >= t_start + self.shift + plan.t[-1]:
+            self.phase, self.current, self.active_since = "stance", None, math.nan
+        return self.phase
+
+    def state(self, t: float, contact: np.ndarray) -> PhaseState:
+        """The decision of the last :meth:`update` (call it with the same t and contact)."""
+        contact = np.asarray(contact, dtype=bool).copy()
+        if self.current is None:
+            return PhaseState(t, self.phase, contact, jumps=len(self.records))
+        record = self.records[-1]
+        return PhaseState(
+            stamp=t,
+            phase=self.phase,
+            contact=contact,
+            jump_id=self.current.jump_id,
+            jumps=len(self.records),
+            t_start=self.current.t_start,
+            shift=self.shift,
+            active_since=self.active_since,
+            touchdown=math.nan if record.touchdown is None else record.touchdown,
+        )

@@ -1,0 +1,64 @@
+"""The IK stage of the jumping loop: the supervisor's phase → CMIK step → WBC reference (ROS-free).
+
+Shared by the in-process loop and ``ik_node`` (supervised), so both send the WBC the same
+reference:
+
+* at the switch to flight and to landing the IK is put back on the measured state
+  (:meth:`~momentum_ik.ik_controller.CentroidalIkController.resync`);
+* measured contact decides the stance from takeoff on: no point in flight, the measured
+  feet in landing (an early or late touchdown is a touchdown); in launch and stance the
+  plan's schedule;
+* the WBC tracks the MPC's contact forces and the plan's angular momentum only in the
+  phases named in ``force_feedforward`` and ``momentum_task``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from momentum_ik.ik_controller import CentroidalIkController, IkStep
+from momentum_ik.plan_sampling import MpcPlan
+from momentum_ik.wbc import WbcReference
+
+FEEDFORWARD_PHASES = ("launch", "landing")
+
+
+def stance_override(phase: str, contact: np.ndarray) -> np.ndarray | None:
+    """Heel/toe stance flags from measured foot contact (left, right) after takeoff; None before."""
+    if phase == "flight":
+        return np.zeros(4, dtype=bool)
+    if phase == "landing":
+        return np.repeat(np.asarray(contact, dtype=bool), 2)
+    return None
+
+
+class JumpIk:
+    def __init__(
+        self,
+        controller: CentroidalIkController,
+        force_feedforward: tuple[str, ...] = FEEDFORWARD_PHASES,
+        momentum_task: tuple[str, ...] = FEEDFORWARD_PHASES,
+    ) -> None:
+        self.controller = controller
+        self.force_feedforward, self.momentum_task = tuple(force_feedforward), tuple(momentum_task)
+        self.phase = "stance"
+
+    def step(
+        self, t: float, q: np.ndarray, v: np.ndarray, plan: MpcPlan | None, dt: float, phase: str, contact: np.ndarray
+    ) -> tuple[IkStep, WbcReference]:
+        """One control tick; raises the CMIK's errors (the phase is taken over either way)."""
+        if phase != self.phase and phase in ("flight", "landing"):
+            self.controller.resync(q, v)
+        self.phase = phase
+        override = stance_override(phase, contact)
+        step = self.controller.step(t, q, v, plan, dt, stance_override=override)
+        stance = step.stance.copy() if override is None else override
+        reference = WbcReference(
+            step.q,
+            step.v,
+            step.a,
+            stance,
+            step.f_W if phase in self.force_feedforward else None,
+            step.h if phase in self.momentum_task else None,
+        )
+        return step, reference
