@@ -62,7 +62,6 @@ class JumpMpc:
         return solution, window
 
 
-
 def plan_channels(
     mpc: FastMpc, solution: MpcSolution, contact: np.ndarray, t: float, **meta: object
 ) -> tuple[dict[str, np.ndarray], dict[str, object]]:

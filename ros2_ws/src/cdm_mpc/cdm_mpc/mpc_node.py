@@ -46,7 +46,7 @@ from cdm_planner import phase_codec, reference_codec
 from cdm_planner.kinodynamic import Trajectory
 from kuavo_description.model import load_kuavo
 from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
-from kuavo_description.state_codec import PendingTicks, configuration, stamp_ns
+from kuavo_description.state_codec import PendingTicks, configuration, seconds, stamp_ns
 
 MAX_PENDING = 200
 MAX_JUMPS = 10
@@ -105,6 +105,8 @@ class MpcNode(Node):
         try:
             trajectory, header = reference_codec.msg_to_trajectory(msg)
             if self.supervised:  # the supervisor says when it runs; keep it by id
+                if header.jump_id not in self.jumps:
+                    self.get_logger().info(f"received jump {header.jump_id} ({trajectory.spec.name})")
                 self.jumps[header.jump_id] = trajectory
                 while len(self.jumps) > MAX_JUMPS:
                     del self.jumps[min(self.jumps)]
@@ -135,7 +137,7 @@ class MpcNode(Node):
             self.ticks.drain(lambda stamp, late: (None, True), self._supervised_tick)
 
     def _supervised_tick(self, stamp: int, msgs: dict, _unused) -> None:
-        t, phase = stamp * 1e-9, msgs["phase"]
+        t, phase = seconds(stamp), msgs["phase"]
         self.phase = phase.phase
         if not phase.active:
             return

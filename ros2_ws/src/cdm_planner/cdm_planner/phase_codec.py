@@ -56,7 +56,7 @@ def msg_to_phase(msg: Float64MultiArray) -> tuple[int, PhaseState]:
     if math.isnan(times["shift"]) or jump_id < 0 or jumps < 0:
         raise ReferenceRejected("shift must be a number and the jump counters non-negative")
     state = PhaseState(
-        stamp=stamp * 1e-9,
+        stamp=stamp / 1e9,  # as kuavo_description.state_codec.seconds
         phase=meta["phase"],
         contact=contact[0] > 0.5,
         jump_id=jump_id,

@@ -27,7 +27,7 @@ from cdm_planner import phase_codec, reference_codec
 from cdm_planner.supervisor import JumpSupervisor
 from kuavo_description.contact import CONTACT_FORCE_THRESHOLD, sole_in_contact
 from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
-from kuavo_description.state_codec import StampMatcher
+from kuavo_description.state_codec import StampMatcher, seconds
 
 SOLES = ("l_sole", "r_sole")
 
@@ -93,7 +93,7 @@ class SupervisorNode(Node):
             self.counts["rejected"] += 1
             self.reasons.warn("/foot_contact", f"stamp t={stamp * 1e-9:.3f} s is not newer than the last tick")
             return
-        t = stamp * 1e-9
+        t = seconds(stamp)
         contact = np.array([sole_in_contact(f, self.threshold) for f in forces])
         previous = self.supervisor.phase
         self.supervisor.update(t, contact)

@@ -43,6 +43,7 @@ from momentum_ik.wbc import WbcFailed, WholeBodyController
 
 __all__ = ["PHASES", "JumpRecord", "JumpScenario", "JumpSupervisor", "JumpTrace", "run_jumps"]
 
+
 @dataclass(frozen=True)
 class JumpScenario:
     """Attributes:
@@ -168,7 +169,7 @@ def run_jumps(
     plan: MpcPlan | None = None
     n_ticks = round((t_next if s.duration is None else s.duration) / dt)
     for tick in range(n_ticks):
-        t = tick * dt
+        t = round(frame.time * 1e9) / 1e9  # the frame's stamp in seconds, as every node converts it
         contact = np.array([frame.feet["l_sole"].in_contact, frame.feet["r_sole"].in_contact])
         phase = supervisor.update(t, contact, float(adapter.state(q, v).r[2]))  # estimated CoM height
         decision = supervisor.state(t, contact)

@@ -6,6 +6,12 @@ controller is the joint-PD hold law (``controller="hold"``) or the paper's IK an
 The sim starts paused; the runner unpauses it once every subscription is matched, so the
 bag holds every message the sim published, and stops the graph when the sim has run its
 ``duration``.
+
+The ``jump`` scenario (:func:`run_jump_graph`): the whole jumping loop as processes, sim +
+estimator + planner + supervisor + MPC + IK + WBC + recorder, in lockstep. The runner steps
+the sim one tick (so the planner knows where the robot stands), commands the jump on
+/cmd_jump, waits until the plan has reached the supervisor and the MPC, then starts the
+clock: the plan's start time and placement do not depend on how long the planner took.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from pathlib import Path
 from typing import TextIO
 
 from geometry_msgs.msg import WrenchStamped
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 
 from kuavo_bringup.ros_graph import Graph, GraphError, NodeSpec, TopicExpectation
 
@@ -242,4 +248,140 @@ def _send_disturbance(graph: Graph, d: DisturbanceSpec) -> None:
     while not any("disturbance at" in line for line in graph.output["sim_node"]):
         if time.monotonic() > deadline:
             raise GraphError("the sim did not acknowledge the disturbance")
+        graph.spin(0.05)
+
+
+@dataclass(frozen=True)
+class JumpGraphScenario:
+    """The jumping node graph (lockstep).
+
+    Attributes:
+        velocity: the /cmd_jump forward velocity [m/s] (0: in place).
+        start: the jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
+        rest: standing time after the plan before the sim stops [s].
+        horizon: the plan's duration [s] (the library's jumps: 2.0 s).
+        inertia_model: "cdm" or "srbm".
+        seed, noise: sensor noise.
+        control_rate_hz, physics_rate_hz: loop rates [Hz].
+    """
+
+    velocity: float = 0.0
+    start: float = 0.5
+    rest: float = 0.8
+    horizon: float = 2.0
+    inertia_model: str = "cdm"
+    seed: int = 0
+    noise: bool = False
+    control_rate_hz: float = 500.0
+    physics_rate_hz: float = 1000.0
+
+    @property
+    def duration(self) -> float:
+        return self.start + self.horizon + self.rest
+
+
+def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
+    control_period = 1.0 / s.control_rate_hz
+    return [
+        NodeSpec(
+            "sim_node",
+            "kuavo_sim_bridge",
+            "sim_node",
+            overrides={
+                "mode": "lockstep",
+                "seed": s.seed,
+                "control_rate_hz": s.control_rate_hz,
+                "physics_rate_hz": s.physics_rate_hz,
+                "noise.enabled": s.noise,
+                "start_paused": True,
+                "duration": s.duration,
+                "summary_path": str(out / "sim_summary.json"),
+                # lockstep: wait for the controllers however loaded the 2 cores are (8 processes)
+                "command_timeout": 30.0,
+            },
+        ),
+        NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node"),
+        NodeSpec("planner_node", "cdm_planner", "planner_node", overrides={"start_delay": s.start, "warm_up": False}),
+        NodeSpec("supervisor_node", "cdm_planner", "supervisor_node"),
+        NodeSpec("mpc_node", "cdm_mpc", "mpc_node", overrides={"supervised": True, "inertia_model": s.inertia_model}),
+        NodeSpec(
+            "ik_node",
+            "momentum_ik",
+            "ik_node",
+            overrides={"supervised": True, "plan_delay": 0.0, "control_period": control_period, "plan_wait": 30.0},
+        ),
+        NodeSpec("wbc_node", "momentum_ik", "wbc_node", overrides={"lockstep": True, "reference_wait": 30.0}),
+        NodeSpec("recorder_node", "kuavo_sim_bridge", "recorder_node", overrides={"output": str(out / "bag")}),
+    ]
+
+
+def jump_graph_expectations() -> list[TopicExpectation]:
+    return [
+        TopicExpectation("/joint_states", 1, 5),  # estimator, mpc, ik, wbc, recorder
+        TopicExpectation("/imu", 1, 2),
+        TopicExpectation("/foot_contact/l_sole", 1, 3),  # estimator, supervisor, recorder
+        TopicExpectation("/foot_contact/r_sole", 1, 3),
+        TopicExpectation("/odom", 1, 5),  # planner, mpc, ik, wbc, recorder
+        TopicExpectation("/supervisor/phase", 1, 3),  # mpc, ik, recorder
+        TopicExpectation("/planner/reference", 1, 3),  # supervisor, mpc, recorder
+        TopicExpectation("/mpc/plan", 1, 2),
+        TopicExpectation("/ik/reference", 1, 2),
+        TopicExpectation("/joint_commands", 1, 2),
+        TopicExpectation("/cmd_jump", 0, 1),
+        TopicExpectation("/disturbance", 0, 1),
+        *(TopicExpectation(t, 1, 1) for t in ("/clock", "/ground_truth/odom", "/diagnostics", "/robot_description")),
+    ]
+
+
+def run_jump_graph(
+    s: JumpGraphScenario, out: Path, log: TextIO | None = None, quiet: bool = True, plan_timeout: float = 180.0
+) -> ScenarioResult:
+    """Run one commanded jump through the node graph; the bag is ``out/bag``."""
+    from geometry_msgs.msg import Twist
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import Float64MultiArray
+
+    from kuavo_description.ros_common import LATCHED_QOS
+
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    graph = Graph(jump_graph_nodes(s, out), log=log, quiet=quiet)
+    graph.start()
+    try:
+        expected = jump_graph_expectations()
+        graph.wait_until_up(expected, timeout=90.0)
+        wait_for_recorder_matched(graph, expected)
+        graph.spin(MATCH_SETTLE)
+        seen = {"odom": 0, "reference": 0}
+        graph.subscribe(Odometry, "/odom", lambda _m: seen.__setitem__("odom", seen["odom"] + 1))
+        graph.subscribe(
+            Float64MultiArray, "/planner/reference", lambda _m: seen.__setitem__("reference", 1), LATCHED_QOS
+        )
+        result = graph.call(Trigger, "/sim_node/step", Trigger.Request())  # tick 0: the planner learns the pose
+        if not result.success:
+            raise GraphError(f"could not step the sim: {result.message}")
+        _wait(graph, lambda: seen["odom"] >= 1, 30.0, "no /odom after the first tick")
+        command = Twist()
+        command.linear.x = float(s.velocity)
+        graph.publisher(Twist, "/cmd_jump").publish(command)
+        _wait(graph, lambda: seen["reference"] > 0, plan_timeout, "the planner published no plan")
+        for node, text in (("supervisor_node", "queued for"), ("mpc_node", "received jump")):
+            _wait(graph, lambda n=node, x=text: any(x in line for line in graph.output[n]), 30.0, f"{node}: no plan")
+        result = graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
+        if not result.success:
+            raise GraphError(f"could not start the sim: {result.message}")
+        graph.wait_for_exit("sim_node", timeout=max(300.0, 60.0 * s.duration))
+    finally:
+        codes = graph.stop(last=("estimator_node", "recorder_node"), drain=wait_for_recorder_idle)
+    summary_path = out / "sim_summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    return ScenarioResult(out, out / "bag", summary, codes, time.perf_counter() - started, graph.output)
+
+
+def _wait(graph: Graph, condition: Callable[[], bool], timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise GraphError(f"{what} within {timeout:.0f} s")
+        graph.check_alive()
         graph.spin(0.05)

@@ -25,6 +25,11 @@ def stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
+def seconds(stamp: int) -> float:
+    """Integer nanoseconds → seconds, correctly rounded (every node converts stamps this one way)."""
+    return stamp / 1e9
+
+
 def configuration(kuavo: KuavoModel, odom: Odometry, joints: JointState) -> tuple[np.ndarray, np.ndarray]:
     """Pinocchio (q, v) from the estimated base (/odom, twist in base_link) and the encoders.
 

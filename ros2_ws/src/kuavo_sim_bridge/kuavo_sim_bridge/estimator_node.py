@@ -73,7 +73,7 @@ class EstimatorNode(Node):
                 break
 
     def _update(self, stamp: int, msgs: dict) -> None:
-        dt = 0.002 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
+        dt = 0.002 if self.last_stamp is None else (stamp - self.last_stamp) / 1e9
         try:
             q, qd = codec.joint_positions_velocities(msgs["joints"], self.names)
             quat, gyro, accel = codec.imu_arrays(msgs["imu"])

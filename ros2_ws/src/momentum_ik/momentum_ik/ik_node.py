@@ -10,6 +10,14 @@ published, the node waits for exactly that plan, so the same seed gives the same
 if it has not come ``plan_wait`` seconds of wall time later, the newest plan is used and
 counted. Without any plan (or with one older than ``plan_timeout``) the IK holds the
 standing posture. Invalid inputs are logged with the reason and skipped.
+
+Supervised (``supervised: true``, the jumping graph): each tick also waits for its
+/supervisor/phase; while no jump is current the IK holds the standing posture (no plan is
+awaited), while one is, it waits for the plan of the last MPC tick since the jump became
+current, and :class:`momentum_ik.jump_stage.JumpIk` (the in-process loop's own stage) turns
+the phase into the stance, the resyncs at takeoff and touchdown and the WBC's force and
+momentum targets (in the phases ``force_feedforward_phases`` / ``momentum_task_phases``).
+Every reference carries the IK's acceleration.
 """
 
 from __future__ import annotations
@@ -24,18 +32,20 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cdm_planner import reference_codec
+from cdm_planner import phase_codec, reference_codec
 from kuavo_description.model import load_kuavo
 from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
-from kuavo_description.state_codec import PendingTicks, StateRejected, configuration
+from kuavo_description.state_codec import PendingTicks, StateRejected, configuration, seconds
 from kuavo_description.typed_config import ConfigError
 from momentum_ik import ik_codec
 from momentum_ik.cmik import CmikFailed, TargetRejected
 from momentum_ik.config import CmikConfig, LandingGains
 from momentum_ik.ik_controller import CentroidalIkController
+from momentum_ik.jump_stage import FEEDFORWARD_PHASES, JumpIk
 from momentum_ik.plan_sampling import MpcPlan, PlanRejected
 
 MAX_PLANS = 50
+MAX_PHASES = 400
 
 
 class IkNode(Node):
@@ -48,6 +58,9 @@ class IkNode(Node):
         self.plan_delay = float(self.declare_parameter("plan_delay", 0.01, ro).value)
         self.plan_wait = float(self.declare_parameter("plan_wait", 1.0, ro).value)
         plan_timeout = float(self.declare_parameter("plan_timeout", 0.05, ro).value)
+        self.supervised = bool(self.declare_parameter("supervised", False, ro).value)
+        force_phases = list(self.declare_parameter("force_feedforward_phases", list(FEEDFORWARD_PHASES), ro).value)
+        momentum_phases = list(self.declare_parameter("momentum_task_phases", list(FEEDFORWARD_PHASES), ro).value)
         if not (self.control_period > 0 and self.mpc_period > 0 and self.plan_delay >= 0):
             raise ConfigError("control_period and mpc_period must be positive, plan_delay non-negative")
         self.kuavo = load_kuavo()
@@ -58,7 +71,9 @@ class IkNode(Node):
             form=form,
             plan_timeout=plan_timeout + self.plan_delay,
         )
-        self.ticks = PendingTicks()  # state ticks held for their plan
+        self.jump = JumpIk(self.controller, tuple(p for p in force_phases if p), tuple(p for p in momentum_phases if p))
+        self.ticks = PendingTicks(("odom", "joints", "phase") if self.supervised else ("odom", "joints"))
+        self.phases: dict[int, object] = {}  # supervised: the PhaseState of each waiting tick
         self.plans: dict[int, MpcPlan] = {}
         self.last_stamp: int | None = None
         self.counts = {"references": 0, "rejected": 0, "failed": 0, "plan_late": 0}
@@ -69,6 +84,8 @@ class IkNode(Node):
         self.create_subscription(Odometry, "/odom", lambda m: self._on_state("odom", m), STREAM_QOS)
         self.create_subscription(JointState, "/joint_states", lambda m: self._on_state("joints", m), STREAM_QOS)
         self.create_subscription(Float64MultiArray, "/mpc/plan", self._on_plan, STREAM_QOS)
+        if self.supervised:
+            self.create_subscription(Float64MultiArray, "/supervisor/phase", self._on_phase, STREAM_QOS)
         self.create_timer(0.1, self._diagnostics)
         self.create_timer(0.05, self._flush_late)
         self.get_logger().info(f"CMIK ({form}) ready")
@@ -91,6 +108,19 @@ class IkNode(Node):
         if self.ticks.add(key, msg, time.monotonic()):
             self._drain()
 
+    def _on_phase(self, msg: Float64MultiArray) -> None:
+        try:
+            stamp, state = phase_codec.msg_to_phase(msg)
+        except reference_codec.ReferenceRejected as exc:
+            self.counts["rejected"] += 1
+            self.reasons.warn("/supervisor/phase", str(exc))
+            return
+        self.phases[stamp] = state
+        while len(self.phases) > MAX_PHASES:
+            del self.phases[min(self.phases)]
+        if self.ticks.add("phase", state, time.monotonic(), stamp):
+            self._drain()
+
     # -- lockstep plan selection ------------------------------------------------------
     def _wanted_plan_stamp(self, stamp: int) -> int:
         """state_stamp [ns] of the plan tick ``stamp`` uses: the last MPC tick ≤ t − plan_delay."""
@@ -99,13 +129,21 @@ class IkNode(Node):
 
     def _plan_for(self, stamp: int, late: bool) -> tuple[MpcPlan | None, bool]:
         """(plan, ready): ready is False while the wanted plan may still come."""
-        if not self.plans:
+        earliest = None
+        if self.supervised:
+            phase = self.phases.get(stamp)
+            if phase is None or not phase.active:
+                return None, True  # standing: no plan awaited
+            earliest = round(phase.active_since * 1e9)
+            if self._wanted_plan_stamp(stamp) < earliest:
+                return None, True  # the jump started after the last MPC tick: its first plan is still to come
+        if not self.plans and not self.supervised:  # unsupervised: wait only once the MPC has published
             return None, True
         wanted = self._wanted_plan_stamp(stamp)
         if wanted in self.plans:
             return self.plans[wanted], True
-        older = [s for s in self.plans if s <= stamp]
-        if max(self.plans) > wanted or late:  # it will not come (the MPC skipped it) or waited enough
+        older = [s for s in self.plans if s <= stamp and (earliest is None or s >= earliest)]
+        if (self.plans and max(self.plans) > wanted) or late:  # it will not come (the MPC skipped it) or waited enough
             if late:
                 self.counts["plan_late"] += 1
             return (self.plans[max(older)] if older else None), True
@@ -119,14 +157,20 @@ class IkNode(Node):
 
     # -- one tick ---------------------------------------------------------------------------
     def _compute(self, stamp: int, msgs: dict, plan: MpcPlan | None) -> None:
-        t = stamp * 1e-9
+        t = seconds(stamp)
         dt = self.control_period
         if self.last_stamp is not None and 0 < stamp - self.last_stamp <= round(0.05 * 1e9):
-            dt = (stamp - self.last_stamp) * 1e-9
+            dt = seconds(stamp - self.last_stamp)
+        phase = self.phases.pop(stamp, None)
         started = time.perf_counter()
         try:
             q, v = configuration(self.kuavo, msgs["odom"], msgs["joints"])
-            step = self.controller.step(t, q, v, plan, dt)
+            if self.supervised:
+                _, ref = self.jump.step(t, q, v, plan, dt, phase.phase, phase.contact)
+                msg = ik_codec.reference_to_msg(self.kuavo, t, ref.q, ref.v, ref.stance, ref.a, ref.f_W, ref.h_ref)
+            else:
+                step = self.controller.step(t, q, v, plan, dt)
+                msg = ik_codec.reference_to_msg(self.kuavo, t, step.q, step.v, step.stance, step.a)
         except (StateRejected, TargetRejected, CmikFailed, ValueError) as exc:
             self.counts["rejected" if not isinstance(exc, CmikFailed) else "failed"] += 1
             self.reasons.warn("tick", f"{exc} (t={t:.3f} s)")
@@ -134,7 +178,7 @@ class IkNode(Node):
         self.last_ms = (time.perf_counter() - started) * 1e3
         self.last_stamp = stamp
         self.counts["references"] += 1
-        self.pub.publish(ik_codec.reference_to_msg(self.kuavo, t, step.q, step.v, step.stance))
+        self.pub.publish(msg)
 
     def _diagnostics(self) -> None:
         values = {**self.counts, "mode": self.controller.mode, "last_ms": self.last_ms, "form": self.controller.form}

@@ -10,7 +10,10 @@ one /joint_commands message with that stamp (lockstep: the sim steps when it has
 * A reference older than ``wbc.reference_timeout`` (sim time), none at all, or a failed QP
   switches this tick to the safe mode, joint damping; /diagnostics says why and counts it.
 
-The reference acceleration is the difference of consecutive reference velocities.
+The reference acceleration is the one the IK sends with its reference (the difference of
+consecutive reference velocities if it sends none); the MPC's contact forces and the
+angular-momentum target are tracked when the reference carries them (the supervised IK
+sends them in the phases it is configured for).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from sensor_msgs.msg import JointState
 
 from kuavo_description.model import load_kuavo
 from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
-from kuavo_description.state_codec import PendingTicks, StateRejected, configuration, stamp_ns
+from kuavo_description.state_codec import PendingTicks, StateRejected, configuration, seconds, stamp_ns
 from momentum_ik import ik_codec
 from momentum_ik.config import WbcConfig
 from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController
@@ -45,7 +48,7 @@ class WbcNode(Node):
         self.config = declare_config(self, WbcConfig, "wbc.")
         self.wbc = WholeBodyController(self.kuavo, self.config)
         self.ticks = PendingTicks()  # state ticks held for their reference
-        self.references: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.references: dict[int, ik_codec.IkReference] = {}
         self.previous_ref: tuple[int, np.ndarray] | None = None
         self.counts = {"commands": 0, "qp": 0, "damping": 0, "qp_failed": 0, "rejected": 0}
         self.mode, self.reason = "waiting", "no state yet"
@@ -62,12 +65,12 @@ class WbcNode(Node):
 
     def _on_reference(self, msg: JointState) -> None:
         try:
-            _t, q, v, stance = ik_codec.msg_to_reference(self.kuavo, msg)
+            reference = ik_codec.msg_to_reference(self.kuavo, msg)
         except ik_codec.ReferenceRejected as exc:
             self.counts["rejected"] += 1
             self.reasons.warn("/ik/reference", str(exc))
             return
-        self.references[stamp_ns(msg)] = (q, v, stance)
+        self.references[stamp_ns(msg)] = reference
         while len(self.references) > MAX_REFERENCES:
             del self.references[min(self.references)]
         self._drain()
@@ -106,14 +109,16 @@ class WbcNode(Node):
             why = "no reference yet" if ref_stamp is None else f"reference {age * 1e3:.0f} ms old"
             self._publish(stamp, self.wbc.damping_torques(v), "damping", why)
             return
-        q_ref, v_ref, stance = self.references[ref_stamp]
-        a_ref = np.zeros_like(v_ref)
-        if self.previous_ref is not None and 0 < ref_stamp - self.previous_ref[0] <= round(0.02 * 1e9):
-            a_ref = (v_ref - self.previous_ref[1]) / ((ref_stamp - self.previous_ref[0]) * 1e-9)
-        self.previous_ref = (ref_stamp, v_ref)
+        ref = self.references[ref_stamp]
+        a_ref = ref.a
+        if a_ref is None:
+            a_ref = np.zeros_like(ref.v)
+            if self.previous_ref is not None and 0 < ref_stamp - self.previous_ref[0] <= round(0.02 * 1e9):
+                a_ref = (ref.v - self.previous_ref[1]) / seconds(ref_stamp - self.previous_ref[0])
+        self.previous_ref = (ref_stamp, ref.v)
         started = time.perf_counter()
         try:
-            out = self.wbc.solve(q, v, WbcReference(q_ref, v_ref, a_ref, stance))
+            out = self.wbc.solve(q, v, WbcReference(ref.q, ref.v, a_ref, ref.stance, ref.f_W, ref.h))
         except (WbcFailed, ValueError) as exc:
             self.counts["qp_failed"] += 1
             self.reasons.warn("QP", f"{exc} (t={stamp * 1e-9:.3f} s)")
