@@ -7,13 +7,17 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 2. ``stand-graph/`` (the node graph, each node its own process, lockstep): sim,
    estimator, ik_node, wbc_node and recorder stand 3 s through a 50 N push; the bag
    is reviewed;
-3. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
+3. ``jump-graph/`` (the jumping node graph, 8 processes, lockstep): an in-place jump
+   commanded on /cmd_jump through planner_node → supervisor_node → mpc_node → ik_node →
+   wbc_node → sim_node; the bag is reviewed, and the same plan is run in-process
+   (``in-process/bag``) and compared tick by tick (``comparison.json``);
+4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
    (``review.png``, ``review.json``). Default: ``jump``, the in-place jump that lands
    today; ``--paper`` adds Cases 3, 2 and 1 of the paper.
 
 Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
-robot ends standing in 1 and 2 and every jump of 3 landed.
+robot ends standing in 1 and 2 and every jump of 3 and 4 landed.
 """
 
 from __future__ import annotations
@@ -136,8 +140,49 @@ def run_graph_part(out: Path, duration: float = 3.0) -> dict:
     return {"scenario": "stand-graph", "ok": ok, "wall_s": r.wall_time, "rtf": s.get("rtf"), "review": reviewed}
 
 
+def run_jump_graph_part(out: Path) -> dict:
+    """Part 3: one commanded in-place jump through the jumping node graph, reviewed and compared in-process."""
+    from kuavo_bringup.graph_compare import run_in_process_twin
+    from kuavo_bringup.jump_loop import JumpScenario
+    from kuavo_bringup.review import review
+    from kuavo_bringup.ros_scenarios import JumpGraphScenario, run_jump_graph
+
+    scenario = JumpGraphScenario()
+    print(
+        "[demo] jumping node graph: sim + estimator + planner + supervisor + mpc + ik + wbc + recorder, lockstep "
+        f"500 Hz; /cmd_jump v_x = {scenario.velocity} m/s, the jump starts at t = {scenario.start} s "
+        f"({scenario.duration:.1f} s of sim time; the planner re-solves the jump first, ≈ 10 s)"
+    )
+    r = run_jump_graph(scenario, out)
+    s = r.sim_summary
+    processes_ok = all(rc == 0 for rc in r.exit_codes.values())
+    print(
+        f"[demo] {s.get('ticks', 0)} ticks in {r.wall_time:.1f} s wall (sim RTF {s.get('rtf', 0):.2f}), "
+        f"command timeouts {s.get('timeouts')}, fallen: {s.get('fall_reason') or 'no'}"
+    )
+    reviewed = review(r.bag, quiet=True)[str(r.bag)]
+    comparison = run_in_process_twin(r.bag, out / "in-process" / "bag", JumpScenario(rest=scenario.rest))
+    (out / "comparison.json").write_text(json.dumps(comparison.to_dict(), indent=2) + "\n")
+    errors = ", ".join(f"{k} {w.com:.1e} m" for k, w in comparison.windows.items())
+    print(f"[demo] graph vs in-process, largest CoM difference per phase: {errors}")
+    landed = sum(j["landed"] for j in reviewed["jumps"])
+    ok = processes_ok and not s.get("fallen", True) and landed == 1 and reviewed["standing_still_at_end"]
+    print(f"[demo] jump graph: {'LANDED' if ok else 'FAILED'}; review: {out / 'review.png'}")
+    return {
+        "scenario": "jump-graph",
+        "ok": ok,
+        "planned": 1,
+        "landed": int(landed),
+        "fall": s.get("fall_reason", ""),
+        "wall_s": r.wall_time,
+        "rtf": s.get("rtf"),
+        "review": reviewed,
+        "comparison": comparison.to_dict(),
+    }
+
+
 def run_jump_scenario(name: str, out: Path) -> dict:
-    """Part 3: one scenario in-process, recorded and reviewed."""
+    """Part 4: one scenario in-process, recorded and reviewed."""
     from kuavo_bringup.jump_loop import run_jumps
     from kuavo_bringup.review import review
     from kuavo_bringup.scenarios import load_scenario
@@ -210,6 +255,7 @@ def run_demo(
     rows = [{"scenario": "drop", "ok": drop["standing"]}]
     if graph:
         rows.append(run_graph_part(out / "stand-graph"))
+        rows.append(run_jump_graph_part(out / "jump-graph"))
     for name in scenarios:
         rows.append(run_jump_scenario(name, out / name))
     table = summary_table(rows)
