@@ -388,13 +388,14 @@ def bench_wbc(quick: bool) -> list[BenchResult]:
 
 
 def bench_loop(quick: bool) -> list[BenchResult]:
-    """Real-time factor of the in-process jumping loop (500 Hz and 1 kHz control) and of the WBC
-    node graph standing in lockstep (the node-graph jump does not exist yet)."""
+    """Real-time factor of the in-process jumping loop (500 Hz and 1 kHz control), of the WBC
+    node graph standing, and (not with ``quick``) of the jumping node graph during an in-place
+    jump (500 Hz and 1 kHz), all lockstep."""
     import tempfile
     from pathlib import Path
 
     from kuavo_bringup.jump_loop import JumpScenario, run_jumps
-    from kuavo_bringup.ros_scenarios import HoldScenario, run_hold_scenario
+    from kuavo_bringup.ros_scenarios import HoldScenario, JumpGraphScenario, run_hold_scenario, run_jump_graph
 
     results: list[BenchResult] = []
     duration = 1.5 if quick else 2.8
@@ -421,10 +422,24 @@ def bench_loop(quick: bool) -> list[BenchResult]:
         BenchResult(
             name="loop.graph_wbc_standing_rtf_500hz", unit="x", median=rtf, p99=rtf, n=1, paper=None,
             reference_median=None,
-            notes=f"lockstep graph sim+estimator+ik_node+wbc_node, standing {graph_duration:.0f} s; "
-            "goal >= 1.0 (jumping graph: not built)",
+            notes=f"lockstep graph sim+estimator+ik_node+wbc_node, standing {graph_duration:.0f} s; goal >= 1.0",
         )
     )  # fmt: skip
+    for rate in () if quick else (500.0, 1000.0):
+        scenario = JumpGraphScenario(control_rate_hz=rate)
+        with tempfile.TemporaryDirectory() as tmp:
+            r = run_jump_graph(scenario, Path(tmp) / "run")
+        s = r.sim_summary
+        rtf = float(s.get("rtf", float("nan")))
+        results.append(
+            BenchResult(
+                name=f"loop.graph_jump_rtf_{rate:.0f}hz", unit="x", median=rtf, p99=rtf, n=1, paper=None,
+                reference_median=None,
+                notes=f"lockstep jumping graph (sim, estimator, planner, supervisor, mpc, ik, wbc, recorder), "
+                f"in-place jump, {scenario.duration:.1f} s sim ({'fell' if s.get('fallen') else 'stood'}); "
+                "goal >= 1.0 at 500 Hz",
+            )
+        )  # fmt: skip
     return results
 
 
