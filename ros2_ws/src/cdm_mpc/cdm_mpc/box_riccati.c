@@ -15,8 +15,10 @@
  * O(nx^3). Inputs pinned by lb == ub are clamped from the start, so the dense work
  * (Cholesky, gains, P update) is over the free inputs only.
  *
- * Row-major arrays; the caller provides the workspace (box_riccati_work_size). Returns 0 on
- * success, -1 if the regularisation failed.
+ * Row-major arrays, except that with col_major != 0 the per-knot blocks A_k, B_k and S_k are
+ * column-major (as CasADi's mapped functions return them, so the caller copies nothing); Q_k
+ * and R_k are symmetric either way. The caller provides the workspace
+ * (box_riccati_work_size). Returns 0 on success, -1 if the regularisation failed.
  */
 #include <math.h>
 #include <string.h>
@@ -27,11 +29,14 @@ typedef struct {
   double *v;
 } Nonzeros;
 
-static void scan(Nonzeros *nz, const double *M, int rows, int cols, int minus_identity) {
+/* Element (a, b) of a rows x cols block, row- or column-major. */
+#define AT(M, a, b, rows, cols, col_major) ((col_major) ? (M)[(b) * (rows) + (a)] : (M)[(a) * (cols) + (b)])
+
+static void scan(Nonzeros *nz, const double *M, int rows, int cols, int minus_identity, int col_major) {
   nz->n = 0;
   for (int a = 0; a < rows; ++a)
     for (int b = 0; b < cols; ++b) {
-      double v = M[a * cols + b] - ((minus_identity && a == b) ? 1.0 : 0.0);
+      double v = AT(M, a, b, rows, cols, col_major) - ((minus_identity && a == b) ? 1.0 : 0.0);
       if (v != 0.0) {
         nz->i[nz->n] = a;
         nz->j[nz->n] = b;
@@ -143,26 +148,35 @@ static int box_qp(const double *H, const double *g, const double *lo, const doub
     memcpy(x, trial, sizeof(double) * n);
     if (f0 - f <= 1e-15 * (1.0 + fabs(f))) break;
   }
-  /* The free set and factor at the final point (what the feedback gains use). */
+  /* The free set and factor at the final point (what the feedback gains use); the factor of
+   * the last iteration is kept when the free set did not change. */
   for (int a = 0; a < n; ++a) {
     double t = g[a];
     for (int b = 0; b < n; ++b) t += H[a * n + b] * x[b];
     grad[a] = t;
   }
+  int factored = nf, same = nf > 0;
   nf = 0;
   for (int a = 0; a < n; ++a) {
     int clamped = (lo[a] == hi[a]) || (x[a] <= lo[a] && grad[a] > 0.0) || (x[a] >= hi[a] && grad[a] < 0.0);
-    if (!clamped) free_idx[nf++] = a;
+    if (!clamped) {
+      if (nf >= factored || free_idx[nf] != a) same = 0;
+      free_idx[nf++] = a;
+    }
   }
-  for (int a = 0; a < nf; ++a)
-    for (int b = 0; b < nf; ++b) Lf[a * nf + b] = H[free_idx[a] * n + free_idx[b]];
-  if (nf > 0 && cholesky(Lf, nf, nf) != 0) return -1;
+  if (nf != factored) same = 0;
+  if (!same) {
+    for (int a = 0; a < nf; ++a)
+      for (int b = 0; b < nf; ++b) Lf[a * nf + b] = H[free_idx[a] * n + free_idx[b]];
+    if (nf > 0 && cholesky(Lf, nf, nf) != 0) return -1;
+  }
   *nf_out = nf;
   return 0;
 }
 
 static double total_cost(int N, int nx, int nu, const double *Q, const double *R, const double *S, const double *q,
-                         const double *r, const double *QN, const double *qN, const double *X, const double *U) {
+                         const double *r, const double *QN, const double *qN, const double *X, const double *U,
+                         int col_major) {
   double J = 0.0;
   for (int k = 0; k < N; ++k) {
     const double *x = X + k * nx, *u = U + k * nu;
@@ -170,7 +184,7 @@ static double total_cost(int N, int nx, int nu, const double *Q, const double *R
     const double *Sk = S + k * nx * nu;
     for (int a = 0; a < nx; ++a) {
       double t = 0.0;
-      for (int b = 0; b < nu; ++b) t += Sk[a * nu + b] * u[b];
+      for (int b = 0; b < nu; ++b) t += AT(Sk, a, b, nx, nu, col_major) * u[b];
       J += x[a] * t;
     }
   }
@@ -214,8 +228,8 @@ static int *take_int(int **w, long n) {
  */
 int box_riccati(int N, int nx, int nu, const double *A, const double *B, const double *Q, const double *R,
                 const double *S, const double *q, const double *r, const double *d, const double *QN,
-                const double *qN, const double *x0, const double *lb, const double *ub, int max_iter, double tol,
-                double *X, double *U, double *info, double *work, int *iwork) {
+                const double *qN, const double *x0, const double *lb, const double *ub, int col_major, int max_iter,
+                double tol, double *X, double *U, double *info, double *work, int *iwork) {
   int status = 0;
   long nxx = (long)nx * nx, nxu = (long)nx * nu, nuu = (long)nu * nu;
   double *w = work;
@@ -243,8 +257,8 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
               nz_v + (k) * (nxx + nxu) + nxx})
   for (int k = 0; k < N; ++k) {
     Nonzeros e = KNOT_E(k), b = KNOT_B(k);
-    scan(&e, A + k * nxx, nx, nx, 1);
-    scan(&b, B + k * nxu, nx, nu, 0);
+    scan(&e, A + k * nxx, nx, nx, 1, col_major);
+    scan(&b, B + k * nxu, nx, nu, 0, col_major);
     /* Active inputs (lb < ub); B's nonzeros of pinned inputs dropped, the others renumbered. */
     int *act = active + k * nu, *position = compact, na = 0;
     for (int a = 0; a < nu; ++a) {
@@ -278,7 +292,7 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
       rollout_step(nx, &e, &b, active + k * nu, d_pinned + k * nx, X + k * nx, U + k * nu, X + (k + 1) * nx);
     }
   }
-  double J = total_cost(N, nx, nu, Q, R, S, q, r, QN, qN, X, U);
+  double J = total_cost(N, nx, nu, Q, R, S, q, r, QN, qN, X, U, col_major);
   double mu = 0.0, alpha = 0.0;
   int iter = 0, converged = 0;
   while (iter < max_iter) {
@@ -301,7 +315,7 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
       for (int a = 0; a < nx; ++a) {
         double t = q[k * nx + a] + p[a];
         for (int b = 0; b < nx; ++b) t += Qk[a * nx + b] * x[b];
-        for (int b = 0; b < nu; ++b) t += Sk[a * nu + b] * u[b];
+        for (int b = 0; b < nu; ++b) t += AT(Sk, a, b, nx, nu, col_major) * u[b];
         Qx[a] = t;
       }
       for (int e = 0; e < Ek.n; ++e) Qx[Ek.j[e]] += Ek.v[e] * p[Ek.i[e]];
@@ -309,7 +323,7 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
         int a = act[ia];
         double t = r[k * nu + a];
         for (int b = 0; b < nu; ++b) t += Rk[a * nu + b] * u[b];
-        for (int b = 0; b < nx; ++b) t += Sk[b * nu + a] * x[b];
+        for (int b = 0; b < nx; ++b) t += AT(Sk, b, a, nx, nu, col_major) * x[b];
         Qu[ia] = t;
       }
       for (int e = 0; e < Bk.n; ++e) Qu[Bk.j[e]] += Bk.v[e] * p[Bk.i[e]];
@@ -337,7 +351,7 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
       for (int ia = 0; ia < na; ++ia) {
         for (int ib = 0; ib < na; ++ib) Quu[ia * na + ib] = Rk[act[ia] * nu + act[ib]];
         Quu[ia * na + ia] += mu;
-        for (int b = 0; b < nx; ++b) Qux[ia * nx + b] = Sk[b * nu + act[ia]];
+        for (int b = 0; b < nx; ++b) Qux[ia * nx + b] = AT(Sk, b, act[ia], nx, nu, col_major);
       }
       for (int e = 0; e < Bk.n; ++e) {
         int i = Bk.i[e], j = Bk.j[e];
@@ -469,7 +483,7 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
         Nonzeros e = KNOT_E(k), b = KNOT_B(k);
         rollout_step(nx, &e, &b, active + k * nu, d_pinned + k * nx, Xn + k * nx, Un + k * nu, Xn + (k + 1) * nx);
       }
-      double Jn = total_cost(N, nx, nu, Q, R, S, q, r, QN, qN, Xn, Un);
+      double Jn = total_cost(N, nx, nu, Q, R, S, q, r, QN, qN, Xn, Un, col_major);
       double predicted = alpha * dV1 + alpha * alpha * dV2;
       if (Jn < J && (J - Jn) >= 0.1 * (-predicted)) {
         memcpy(X, Xn, sizeof(double) * (size_t)(N + 1) * nx);

@@ -26,10 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cdm_mpc.compiled import compile_library
+from cdm_mpc.compiled import CompilerUnavailable, compile_library
 
 SOURCE = Path(__file__).with_name("box_riccati.c")
-FLAGS = ("-O3",)
+FLAGS = ("-O3", "-march=native")  # the cache key then includes the CPU (compiled.cpu_identity)
+PORTABLE_FLAGS = ("-O3",)
 
 
 class LqSolveFailed(RuntimeError):
@@ -54,13 +55,17 @@ class BoxRiccati:
 
     def __init__(self, max_iterations: int = 20, tolerance: float = 1e-10) -> None:
         self.max_iterations, self.tolerance = max_iterations, tolerance
-        self._lib = ctypes.CDLL(str(compile_library(SOURCE, "box_riccati", FLAGS)))
+        try:
+            library = compile_library(SOURCE, "box_riccati", FLAGS)
+        except CompilerUnavailable:  # a compiler without -march=native
+            library = compile_library(SOURCE, "box_riccati", PORTABLE_FLAGS)
+        self._lib = ctypes.CDLL(str(library))
         fn = self._lib.box_riccati
         fn.restype = ctypes.c_int
         fn.argtypes = (
             [ctypes.c_int] * 3
             + [_DOUBLE_P] * 13
-            + [ctypes.c_int, ctypes.c_double]
+            + [ctypes.c_int, ctypes.c_int, ctypes.c_double]
             + [_DOUBLE_P] * 4
             + [ctypes.POINTER(ctypes.c_int)]
         )
@@ -78,20 +83,29 @@ class BoxRiccati:
     def solve(self, lq, du_initial: np.ndarray | None = None) -> LqSolution:
         """Solve; ``du_initial`` (clipped to the bounds) is the starting nominal, default zero."""
         N, nx, nu = lq.B.shape
+        # A_k, B_k, S_k go in without a copy when they are column-major per knot (views of
+        # CasADi's mapped outputs, FastMpc.linearise); Q_k, R_k are symmetric.
+        col_major = all(m.ndim == 3 and m.transpose(0, 2, 1).flags.c_contiguous for m in (lq.A, lq.B, lq.N))
+        blocks = [m.transpose(0, 2, 1) if col_major else m for m in (lq.A, lq.B)]
+        symmetric = [m.transpose(0, 2, 1) if m.ndim == 3 and m.transpose(0, 2, 1).flags.c_contiguous else m
+                     for m in (lq.Q, lq.R)]  # fmt: skip
         arrays = [
-            lq.A, lq.B, lq.Q, lq.R, lq.N, lq.q, lq.r, lq.defect, lq.Q_N, lq.q_N, lq.dx0, lq.du_lb, lq.du_ub,
+            *blocks, *symmetric, lq.N.transpose(0, 2, 1) if col_major else lq.N,
+            lq.q, lq.r, lq.defect, lq.Q_N, lq.q_N, lq.dx0, lq.du_lb, lq.du_ub,
         ]  # fmt: skip
         shapes = [
             (N, nx, nx), (N, nx, nu), (N, nx, nx), (N, nu, nu), (N, nx, nu), (N, nx), (N, nu), (N, nx),
             (nx, nx), (nx,), (nx,), (N, nu), (N, nu),
         ]  # fmt: skip
+        if col_major:
+            shapes[1], shapes[4] = (N, nu, nx), (N, nu, nx)
         buffers = []
         for a, shape in zip(arrays, shapes, strict=True):
             a = np.ascontiguousarray(a, dtype=float)
             if a.shape != shape:
                 raise ValueError(f"LQ array of shape {a.shape}, expected {shape}")
             buffers.append(a)
-        if not all(np.all(np.isfinite(b)) for b in buffers[:11]):
+        if not all(np.isfinite(b).all() for b in buffers[:11]):
             raise ValueError("non-finite LQ data")
         dx = np.zeros((N + 1, nx))
         du = np.zeros((N, nu)) if du_initial is None else np.array(du_initial, dtype=float, order="C")
@@ -101,7 +115,7 @@ class BoxRiccati:
         work, iwork = self._workspace(N, nx, nu)
         status = self._fn(
             N, nx, nu, *(b.ctypes.data_as(_DOUBLE_P) for b in buffers),
-            self.max_iterations, self.tolerance,
+            int(col_major), self.max_iterations, self.tolerance,
             dx.ctypes.data_as(_DOUBLE_P), du.ctypes.data_as(_DOUBLE_P), info.ctypes.data_as(_DOUBLE_P),
             work.ctypes.data_as(_DOUBLE_P), iwork.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
         )  # fmt: skip

@@ -29,6 +29,23 @@ class CompilerUnavailable(RuntimeError):
     """No C compiler, or compiling the generated code failed (the message says which)."""
 
 
+def cpu_identity() -> str:
+    """The CPU model and its instruction-set flags (/proc/cpuinfo), or the platform's name.
+
+    Part of the cache key of code built with ``-march=native``: a cache carried to another
+    CPU (a copied home directory, a Docker image) then compiles anew instead of loading
+    instructions that CPU may not have.
+    """
+    import platform
+
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return platform.machine() + " " + platform.processor()
+    wanted = ("model name", "flags", "Features", "CPU part")
+    return "\n".join(sorted({line.strip() for line in lines if line.split(":")[0].strip() in wanted}))
+
+
 def cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "kuavo-cdm-mpc" / "casadi"
@@ -91,12 +108,14 @@ def compile_function(function: ca.Function, flags: tuple[str, ...] = ("-O2",)) -
 
 
 def compile_library(source: Path, name: str, flags: tuple[str, ...] = ("-O2",)) -> Path:
-    """Compile a C file into a shared library in the cache (keyed by source and flags); its path."""
+    """Compile a C file into a shared library in the cache (keyed by source and flags, and the CPU
+    with ``-march=native``); its path."""
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         raise CompilerUnavailable("no C compiler (cc/gcc) on PATH")
     text = Path(source).read_bytes()
-    digest = hashlib.sha256(text + " ".join(flags).encode()).hexdigest()[:16]
+    key = " ".join(flags) + ("\n" + cpu_identity() if "-march=native" in flags else "")
+    digest = hashlib.sha256(text + key.encode()).hexdigest()[:16]
     directory = cache_dir()
     directory.mkdir(parents=True, exist_ok=True)
     library = directory / f"{name}-{digest}.so"

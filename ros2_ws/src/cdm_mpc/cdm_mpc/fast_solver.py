@@ -181,16 +181,22 @@ class FastMpc:
         args = self._reference_args(reference)
         inputs = (x_bar[:N].T, u_bar.T, *(a[:, :N] for a in args))
         if self.stage_compiled is not None:
-            x_next, A, B, Q, R, Nxu, q, r = (v.copy() for v in self.stage_compiled(*inputs))
+            # Copies of the reused output buffers, keeping their column-major layout (one memcpy each).
+            x_next, A, B, Q, R, Nxu, q, r = (np.array(v, order="F") for v in self.stage_compiled(*inputs))
         else:
-            x_next, A, B, Q, R, Nxu, q, r = (v.full() for v in self.stage(*inputs))
+            x_next, A, B, Q, R, Nxu, q, r = (np.asfortranarray(v.full()) for v in self.stage(*inputs))
         e_N, Ex_N = (v.full() for v in self.terminal(x_bar[N], *(a[:, N] for a in args), reference.L_final))
+
+        def per_knot(M: np.ndarray, cols: int) -> np.ndarray:
+            """(rows, N·cols) column-major → (N, rows, cols), a view: knot k's block is column-major."""
+            return M.T.reshape(N, cols, M.shape[0]).transpose(0, 2, 1)
+
         return LqProblem(
-            A=A.reshape(NX, N, NX).transpose(1, 0, 2),
-            B=B.reshape(NX, N, NU).transpose(1, 0, 2),
-            Q=Q.reshape(NX, N, NX).transpose(1, 0, 2),
-            R=R.reshape(NU, N, NU).transpose(1, 0, 2) + REGULARISATION * np.eye(NU),
-            N=Nxu.reshape(NX, N, NU).transpose(1, 0, 2),
+            A=per_knot(A, NX),
+            B=per_knot(B, NU),
+            Q=per_knot(Q, NX),
+            R=per_knot(R, NU) + REGULARISATION * np.eye(NU),
+            N=per_knot(Nxu, NU),
             q=q.T,
             r=r.T,
             defect=x_next.T - x_bar[1:],

@@ -1,5 +1,6 @@
 """The compiled box-constrained Riccati kernel against a dense QP (ProxQP) and crocoddyl's BoxFDDP."""
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -145,6 +146,10 @@ def test_the_mpc_subproblem_matches_boxfddp():
         assert sol.converged and J <= J_ddp + 1e-9 * abs(J_ddp), (t, J, J_ddp)
         assert abs(J - J_ddp) <= 1e-7 * abs(J_ddp), (t, J, J_ddp)
         np.testing.assert_allclose(sol.du, du_ddp, atol=1e-4)
+        # linearise hands the kernel column-major views (no copy); row-major copies give the same solution
+        assert lq.A.transpose(0, 2, 1).flags.c_contiguous and not lq.A.flags.c_contiguous
+        row_major = dataclasses.replace(lq, **{n: np.ascontiguousarray(getattr(lq, n)) for n in ("A", "B", "Q", "N")})
+        np.testing.assert_allclose(kernel.solve(row_major).du, sol.du, rtol=0, atol=1e-10)
 
 
 def test_bad_input_is_rejected_with_a_clear_error(kernel):
