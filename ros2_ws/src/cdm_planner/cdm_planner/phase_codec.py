@@ -1,8 +1,9 @@
 """/supervisor/phase: the supervisor's :class:`~cdm_planner.supervisor.PhaseState` per control tick.
 
 The one encoding, in the container of :mod:`cdm_planner.reference_codec`
-(std_msgs/Float64MultiArray, self-describing, versioned): one knot with the channel
-``contact[2]`` (measured contact, left and right: 1/0), and the metadata
+(std_msgs/Float64MultiArray, self-describing, versioned): one knot with the channels
+``contact[2]`` (measured contact, left and right: 1/0) and ``stance_feet[2]`` (the feet the
+controllers treat as stance), and the metadata
 
 ``kind=supervisor_phase;stamp_ns=…;phase=…;jump_id=…;jumps=…;t_start=…;shift=…;active_since=…;touchdown=…``
 
@@ -34,7 +35,11 @@ def phase_to_msg(state: PhaseState) -> Float64MultiArray:
         "jumps": int(state.jumps),
     }
     meta.update({key: float(getattr(state, key)) for key in _TIMES})
-    return encode_channels({"contact": np.asarray(state.contact, dtype=float).reshape(1, 2)}, meta)
+    channels = {
+        "contact": np.asarray(state.contact, dtype=float).reshape(1, 2),
+        "stance_feet": np.asarray(state.stance_feet, dtype=float).reshape(1, 2),
+    }
+    return encode_channels(channels, meta)
 
 
 def msg_to_phase(msg: Float64MultiArray) -> tuple[int, PhaseState]:
@@ -44,9 +49,9 @@ def msg_to_phase(msg: Float64MultiArray) -> tuple[int, PhaseState]:
         raise ReferenceRejected(f"kind must be {KIND!r}, got {meta.get('kind')!r}")
     if meta.get("phase") not in PHASES:
         raise ReferenceRejected(f"phase {meta.get('phase')!r} is not one of {PHASES}")
-    contact = channels.get("contact")
-    if contact is None or contact.shape != (1, 2):
-        raise ReferenceRejected("the phase message needs a contact[2] channel with one knot")
+    contact, stance_feet = channels.get("contact"), channels.get("stance_feet")
+    if contact is None or stance_feet is None or contact.shape != (1, 2) or stance_feet.shape != (1, 2):
+        raise ReferenceRejected("the phase message needs contact[2] and stance_feet[2] channels with one knot")
     try:
         stamp = int(meta["stamp_ns"])
         times = {key: float(meta[key]) for key in _TIMES}
@@ -59,6 +64,7 @@ def msg_to_phase(msg: Float64MultiArray) -> tuple[int, PhaseState]:
         stamp=stamp / 1e9,  # as kuavo_description.state_codec.seconds
         phase=meta["phase"],
         contact=contact[0] > 0.5,
+        stance_feet=stance_feet[0] > 0.5,
         jump_id=jump_id,
         jumps=jumps,
         **times,

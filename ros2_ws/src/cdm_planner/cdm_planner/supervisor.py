@@ -3,7 +3,10 @@
 Phases: stance → launch → flight → landing → stance. A queued jump becomes current at its
 ``t_start`` (launch); takeoff and touchdown are *measured* (debounced foot contact), and
 the plan's clock is re-aligned to them (``shift``), so an early or late touchdown is a
-touchdown. The landing ends when the plan's horizon, shifted, is over; then the next queued
+touchdown. From touchdown on, a foot that has touched the ground stays a stance foot until
+the landing ends (``stance_feet``): a foot that bounces off for a few milliseconds after the
+impact is held on the ground rather than handed back to the landing law as a swing foot.
+The landing ends when the plan's horizon, shifted, is over; then the next queued
 jump may start. The in-process loop and ``supervisor_node`` run this same object, and every
 consumer (MPC, IK, WBC) acts on its :class:`PhaseState` of the tick.
 """
@@ -54,6 +57,8 @@ class PhaseState:
         shift: plan time = t − t_start − shift [s].
         active_since: the tick the current jump became current [s] (nan: none).
         touchdown: the measured touchdown of the current jump [s] (nan: none yet).
+        stance_feet: the feet (left, right) the controllers treat as stance: both in stance and
+            launch, none in flight, in landing each foot that has touched down since the touchdown.
     """
 
     stamp: float
@@ -65,6 +70,12 @@ class PhaseState:
     shift: float = 0.0
     active_since: float = math.nan
     touchdown: float = math.nan
+    stance_feet: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.stance_feet is None:
+            feet = {"flight": np.zeros(2, bool), "landing": np.asarray(self.contact, bool)}.get(self.phase)
+            object.__setattr__(self, "stance_feet", np.ones(2, bool) if feet is None else feet.copy())
 
     @property
     def active(self) -> bool:
@@ -104,6 +115,7 @@ class JumpSupervisor:
         self._since: float | None = None  # when the awaited contact condition started holding
         self.shift = 0.0  # plan time = t − t_start − shift: re-aligned at measured takeoff and touchdown
         self.active_since = math.nan
+        self.landed_feet = np.zeros(2, dtype=bool)  # feet down since the touchdown (landing phase)
         self._next_id = 1
         for name, plan, t_start in jumps:
             self.add(name, plan, t_start)
@@ -157,8 +169,11 @@ class JumpSupervisor:
             if self._held(bool(contact.any()), t) and t - record.takeoff >= self.min_flight:
                 self.phase, record.touchdown, self._since = "landing", t, None
                 self.shift = t - touchdown_time  # the plan's landing starts now
+                self.landed_feet = np.zeros(2, dtype=bool)
         elif self.phase == "landing" and t >= t_start + self.shift + plan.t[-1]:
             self.phase, self.current, self.active_since = "stance", None, math.nan
+        if self.phase == "landing":
+            self.landed_feet |= np.asarray(contact, dtype=bool)
         return self.phase
 
     def state(self, t: float, contact: np.ndarray) -> PhaseState:
@@ -167,6 +182,8 @@ class JumpSupervisor:
         if self.current is None:
             return PhaseState(t, self.phase, contact, jumps=len(self.records))
         record = self.records[-1]
+        stance_feet = {"flight": np.zeros(2, bool), "landing": self.landed_feet.copy()}
+        stance_feet = stance_feet.get(self.phase, np.ones(2, bool))
         return PhaseState(
             stamp=t,
             phase=self.phase,
@@ -177,4 +194,5 @@ class JumpSupervisor:
             shift=self.shift,
             active_since=self.active_since,
             touchdown=math.nan if record.touchdown is None else record.touchdown,
+            stance_feet=stance_feet,
         )

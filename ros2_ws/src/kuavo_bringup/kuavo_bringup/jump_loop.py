@@ -181,7 +181,7 @@ def run_jumps(
         elif not decision.active:
             plan = None
         started = time.perf_counter()
-        _, reference = jump_ik.step(t, q, v, plan, dt, phase, contact)
+        _, reference = jump_ik.step(t, q, v, plan, dt, phase, decision.stance_feet)
         try:
             tau = wbc.solve(q, v, reference).tau
         except WbcFailed:

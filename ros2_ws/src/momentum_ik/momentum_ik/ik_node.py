@@ -166,7 +166,7 @@ class IkNode(Node):
         try:
             q, v = configuration(self.kuavo, msgs["odom"], msgs["joints"])
             if self.supervised:
-                _, ref = self.jump.step(t, q, v, plan, dt, phase.phase, phase.contact)
+                _, ref = self.jump.step(t, q, v, plan, dt, phase.phase, phase.stance_feet)
                 msg = ik_codec.reference_to_msg(self.kuavo, t, ref.q, ref.v, ref.stance, ref.a, ref.f_W, ref.h_ref)
             else:
                 step = self.controller.step(t, q, v, plan, dt)

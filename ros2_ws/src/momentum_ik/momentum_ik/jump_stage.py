@@ -5,9 +5,10 @@ reference:
 
 * at the switch to flight and to landing the IK is put back on the measured state
   (:meth:`~momentum_ik.ik_controller.CentroidalIkController.resync`);
-* measured contact decides the stance from takeoff on: no point in flight, the measured
-  feet in landing (an early or late touchdown is a touchdown); in launch and stance the
-  plan's schedule;
+* measured contact decides the stance from takeoff on: no point in flight, in landing the
+  feet the supervisor has seen down since the touchdown (an early or late touchdown is a
+  touchdown; a bounce after it is not a new flight); in launch and stance the plan's
+  schedule;
 * the WBC tracks the MPC's contact forces and the plan's angular momentum only in the
   phases named in ``force_feedforward`` and ``momentum_task``.
 """
@@ -23,12 +24,12 @@ from momentum_ik.wbc import WbcReference
 FEEDFORWARD_PHASES = ("launch", "landing")
 
 
-def stance_override(phase: str, contact: np.ndarray) -> np.ndarray | None:
-    """Heel/toe stance flags from measured foot contact (left, right) after takeoff; None before."""
+def stance_override(phase: str, stance_feet: np.ndarray) -> np.ndarray | None:
+    """Heel/toe stance flags from the supervisor's stance feet (left, right) after takeoff; None before."""
     if phase == "flight":
         return np.zeros(4, dtype=bool)
     if phase == "landing":
-        return np.repeat(np.asarray(contact, dtype=bool), 2)
+        return np.repeat(np.asarray(stance_feet, dtype=bool), 2)
     return None
 
 
@@ -44,13 +45,21 @@ class JumpIk:
         self.phase = "stance"
 
     def step(
-        self, t: float, q: np.ndarray, v: np.ndarray, plan: MpcPlan | None, dt: float, phase: str, contact: np.ndarray
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        plan: MpcPlan | None,
+        dt: float,
+        phase: str,
+        stance_feet: np.ndarray,
     ) -> tuple[IkStep, WbcReference]:
-        """One control tick; raises the CMIK's errors (the phase is taken over either way)."""
+        """One control tick in the supervisor's ``phase`` with its ``stance_feet`` (left, right);
+        raises the CMIK's errors (the phase is taken over either way)."""
         if phase != self.phase and phase in ("flight", "landing"):
             self.controller.resync(q, v)
         self.phase = phase
-        override = stance_override(phase, contact)
+        override = stance_override(phase, stance_feet)
         step = self.controller.step(t, q, v, plan, dt, stance_override=override)
         stance = step.stance.copy() if override is None else override
         reference = WbcReference(
