@@ -150,7 +150,7 @@ def run_jump_graph_part(out: Path) -> dict:
     scenario = JumpGraphScenario()
     print(
         "[demo] jumping node graph: sim + estimator + planner + supervisor + mpc + ik + wbc + recorder, lockstep "
-        f"500 Hz; /cmd_jump v_x = {scenario.velocity} m/s, the jump starts at t = {scenario.start} s "
+        f"500 Hz; /cmd_jump v_x = {scenario.velocities[0]} m/s, the jump starts at t = {scenario.start} s "
         f"({scenario.duration:.1f} s of sim time; the planner re-solves the jump first, ≈ 10 s)"
     )
     r = run_jump_graph(scenario, out)

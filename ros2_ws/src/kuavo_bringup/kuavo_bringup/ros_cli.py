@@ -54,6 +54,17 @@ def graph_main(argv: list[str]) -> int:
         default=None,
         help="force [N] on the torso at t=1 s for 0.1 s (with --push: both)",
     )
+    parser.add_argument("--push-at", type=float, default=1.0, help="start of the push [s]")
+    parser.add_argument(
+        "--jumps",
+        type=float,
+        nargs="+",
+        metavar="VX",
+        default=None,
+        help="run the jumping graph (planner, supervisor, MPC, IK, WBC; lockstep) with these /cmd_jump "
+        "velocities [m/s], back to back; --duration, --mode and --controller do not apply",
+    )
+    parser.add_argument("--noise", action="store_true", help="sensor noise on (jumping graph)")
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
@@ -61,8 +72,23 @@ def graph_main(argv: list[str]) -> int:
     push = None
     if args.push or args.push_force:
         push = DisturbanceSpec(
-            1.0, 0.1, force_W=tuple(args.push_force or (0.0, 0.0, 0.0)), torque_W=tuple(args.push or (0.0, 0.0, 0.0))
+            args.push_at,
+            0.1,
+            force_W=tuple(args.push_force or (0.0, 0.0, 0.0)),
+            torque_W=tuple(args.push or (0.0, 0.0, 0.0)),
         )
+    if args.jumps is not None:
+        from kuavo_bringup.ros_scenarios import JumpGraphScenario, run_jump_graph
+
+        jump_scenario = JumpGraphScenario(
+            velocities=tuple(args.jumps),
+            seed=args.seed,
+            noise=args.noise,
+            control_rate_hz=args.control_rate,
+            disturbance=push,
+        )
+        result = run_jump_graph(jump_scenario, out, log=sys.stdout, quiet=False)
+        return _report(result, out)
     scenario = HoldScenario(
         duration=args.duration,
         mode=args.mode,
@@ -73,6 +99,10 @@ def graph_main(argv: list[str]) -> int:
         controller=args.controller,
     )
     result = run_hold_scenario(scenario, out, log=sys.stdout, quiet=False)
+    return _report(result, out)
+
+
+def _report(result, out: Path) -> int:
     s = result.sim_summary
     print(
         f"[graph] {s.get('ticks', 0)} ticks, sim {s.get('sim_time', 0):.2f} s in {result.wall_time:.1f} s wall, "

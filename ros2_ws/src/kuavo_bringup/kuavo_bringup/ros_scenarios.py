@@ -256,16 +256,18 @@ class JumpGraphScenario:
     """The jumping node graph (lockstep).
 
     Attributes:
-        velocity: the /cmd_jump forward velocity [m/s] (0: in place).
-        start: the jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
-        rest: standing time after the plan before the sim stops [s].
+        velocities: the /cmd_jump forward velocities [m/s] (0: in place), one jump each; the
+            planner queues each behind the one executing, so they follow back to back.
+        start: the first jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
+        rest: standing time after the last plan before the sim stops [s].
         horizon: the plan's duration [s] (the library's jumps: 2.0 s).
         inertia_model: "cdm" or "srbm".
         seed, noise: sensor noise.
         control_rate_hz, physics_rate_hz: loop rates [Hz].
+        disturbance: a torso wrench sent on /disturbance before the clock starts.
     """
 
-    velocity: float = 0.0
+    velocities: tuple[float, ...] = (0.0,)
     start: float = 0.5
     rest: float = 0.8
     horizon: float = 2.0
@@ -274,10 +276,11 @@ class JumpGraphScenario:
     noise: bool = False
     control_rate_hz: float = 500.0
     physics_rate_hz: float = 1000.0
+    disturbance: DisturbanceSpec | None = None
 
     @property
     def duration(self) -> float:
-        return self.start + self.horizon + self.rest
+        return self.start + len(self.velocities) * self.horizon + self.rest
 
 
 def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
@@ -298,6 +301,7 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
                 "summary_path": str(out / "sim_summary.json"),
                 # lockstep: wait for the controllers however loaded the 2 cores are (8 processes)
                 "command_timeout": 30.0,
+                "disturbance_duration": s.disturbance.duration if s.disturbance else 0.1,
             },
         ),
         NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node"),
@@ -336,13 +340,20 @@ def jump_graph_expectations() -> list[TopicExpectation]:
 def run_jump_graph(
     s: JumpGraphScenario, out: Path, log: TextIO | None = None, quiet: bool = True, plan_timeout: float = 180.0
 ) -> ScenarioResult:
-    """Run one commanded jump through the node graph; the bag is ``out/bag``."""
+    """Run the commanded jumps through the node graph; the bag is ``out/bag``.
+
+    Each later command is sent while the previous jump executes, with the sim paused until
+    its plan has reached the supervisor and the MPC (lockstep: the pause changes no trace),
+    so every plan's start and placement are the planner's queue rule, not its solve time.
+    """
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
     from std_msgs.msg import Float64MultiArray
 
     from kuavo_description.ros_common import LATCHED_QOS
 
+    if not s.velocities:
+        raise ValueError("a jump graph scenario needs at least one velocity")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     graph = Graph(jump_graph_nodes(s, out), log=log, quiet=quiet)
@@ -355,27 +366,48 @@ def run_jump_graph(
         seen = {"odom": 0, "reference": 0}
         graph.subscribe(Odometry, "/odom", lambda _m: seen.__setitem__("odom", seen["odom"] + 1))
         graph.subscribe(
-            Float64MultiArray, "/planner/reference", lambda _m: seen.__setitem__("reference", 1), LATCHED_QOS
+            Float64MultiArray,
+            "/planner/reference",
+            lambda _m: seen.__setitem__("reference", seen["reference"] + 1),
+            LATCHED_QOS,
         )
+        if s.disturbance is not None:
+            _send_disturbance(graph, s.disturbance)
         result = graph.call(Trigger, "/sim_node/step", Trigger.Request())  # tick 0: the planner learns the pose
         if not result.success:
             raise GraphError(f"could not step the sim: {result.message}")
         _wait(graph, lambda: seen["odom"] >= 1, 30.0, "no /odom after the first tick")
-        command = Twist()
-        command.linear.x = float(s.velocity)
-        graph.publisher(Twist, "/cmd_jump").publish(command)
-        _wait(graph, lambda: seen["reference"] > 0, plan_timeout, "the planner published no plan")
-        for node, text in (("supervisor_node", "queued for"), ("mpc_node", "received jump")):
-            _wait(graph, lambda n=node, x=text: any(x in line for line in graph.output[n]), 30.0, f"{node}: no plan")
-        result = graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
-        if not result.success:
-            raise GraphError(f"could not start the sim: {result.message}")
+        publisher = graph.publisher(Twist, "/cmd_jump")
+        for k, velocity in enumerate(s.velocities, start=1):
+            if k > 1:  # while jump k−1 executes: pause, command, wait for the plan
+                launched = f"→ launch (jump {k - 1})"
+                _wait(
+                    graph,
+                    lambda x=launched: any(x in line for line in graph.output["supervisor_node"]),
+                    max(300.0, 60.0 * s.duration),
+                    f"jump {k - 1} did not start",
+                )
+                _set_paused(graph, True)
+            command = Twist()
+            command.linear.x = float(velocity)
+            publisher.publish(command)
+            _wait(graph, lambda n=k: seen["reference"] >= n, plan_timeout, f"the planner published no plan {k}")
+            for node, text in (("supervisor_node", f"jump {k} ("), ("mpc_node", f"received jump {k} ")):
+                got = lambda n=node, x=text: any(x in line for line in graph.output[n])  # noqa: E731
+                _wait(graph, got, 30.0, f"{node}: no plan {k}")
+            _set_paused(graph, False)
         graph.wait_for_exit("sim_node", timeout=max(300.0, 60.0 * s.duration))
     finally:
         codes = graph.stop(last=("estimator_node", "recorder_node"), drain=wait_for_recorder_idle)
     summary_path = out / "sim_summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     return ScenarioResult(out, out / "bag", summary, codes, time.perf_counter() - started, graph.output)
+
+
+def _set_paused(graph: Graph, paused: bool) -> None:
+    result = graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=paused))
+    if not result.success:
+        raise GraphError(f"could not {'pause' if paused else 'start'} the sim: {result.message}")
 
 
 def _wait(graph: Graph, condition: Callable[[], bool], timeout: float, what: str) -> None:
