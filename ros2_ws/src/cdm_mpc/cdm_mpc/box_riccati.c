@@ -203,9 +203,9 @@ static void rollout_step(int nx, const Nonzeros *E, const Nonzeros *B, const int
 /* Workspace sizes (doubles, ints) of box_riccati for these dimensions. */
 void box_riccati_work_size(int N, int nx, int nu, long *n_double, long *n_int) {
   long nxx = (long)nx * nx, nxu = (long)nx * nu, nuu = (long)nu * nu;
-  *n_double = 4 * nxx + 4 * nxu + 2 * nuu + 3 * nx + 7 * nu + (long)N * (nxu + nu) + (long)(N + 1) * nx +
-              (long)N * nu + (long)N * (nxx + nxu) + (long)N * (nuu + nxu + nu) + (long)N * nx;
-  *n_int = nu + 2L * N * (nxx + nxu) + 2L * N + (long)N * nu + (long)N * nu + N + nu;
+  *n_double = 3 * nxx + 3 * nxu + nuu + 3 * nx + 7 * nu + (long)N * (nxu + nu) + (long)(N + 1) * nx +
+              (long)N * nu + (long)N * (nxx + nxu) + (long)N * (nuu + nxu + nu) + (long)N * nx + 2L * N * nxx;
+  *n_int = nu + 2L * N * (nxx + nxu) + 2L * N + (long)N * nu + (long)N * nu + N + nu + N;
 }
 
 static double *take(double **w, long n) {
@@ -234,9 +234,9 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
   long nxx = (long)nx * nx, nxu = (long)nx * nu, nuu = (long)nu * nu;
   double *w = work;
   int *iw = iwork;
-  double *P = take(&w, nxx), *PE = take(&w, nxx), *PA = take(&w, nxx), *Qxx = take(&w, nxx);
-  double *Qux = take(&w, nxu), *PB = take(&w, nxu), *KF = take(&w, nxu), *QuxF = take(&w, nxu);
-  double *Quu = take(&w, nuu), *Lf = take(&w, nuu);
+  double *P = take(&w, nxx), *PE = take(&w, nxx), *PA = take(&w, nxx);
+  double *PB = take(&w, nxu), *KF = take(&w, nxu), *QuxF = take(&w, nxu);
+  double *Lf = take(&w, nuu);
   double *p = take(&w, nx), *Qx = take(&w, nx), *dx = take(&w, nx);
   double *Qu = take(&w, nu), *grad = take(&w, nu), *step = take(&w, nu), *trial = take(&w, nu);
   double *lo = take(&w, nu), *hi = take(&w, nu), *kk = take(&w, nu);
@@ -245,10 +245,12 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
   double *nz_v = take(&w, (long)N * (nxx + nxu));
   double *d_pinned = take(&w, (long)N * nx);
   double *Quu_all = take(&w, (long)N * nuu), *Qux_all = take(&w, (long)N * nxu), *Qu_all = take(&w, (long)N * nu);
+  double *Qxx_all = take(&w, (long)N * nxx), *P_all = take(&w, (long)N * nxx);
   int *free_idx = take_int(&iw, nu);
   int *nz_i = take_int(&iw, (long)N * (nxx + nxu)), *nz_j = take_int(&iw, (long)N * (nxx + nxu));
   int *counts = take_int(&iw, 2L * N), *is_free = take_int(&iw, (long)N * nu);
   int *active = take_int(&iw, (long)N * nu), *n_active = take_int(&iw, N), *compact = take_int(&iw, nu);
+  int *nf_all = take_int(&iw, N);
   memset(kall, 0, sizeof(double) * (size_t)N * nu);
   /* The nonzeros of every knot's E = A - I and B, scanned once per call. */
 #define KNOT_E(k) ((Nonzeros){counts[2 * (k)], nz_i + (k) * (nxx + nxu), nz_j + (k) * (nxx + nxu), nz_v + (k) * (nxx + nxu)})
@@ -293,13 +295,19 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
     }
   }
   double J = total_cost(N, nx, nu, Q, R, S, q, r, QN, qN, X, U, col_major);
-  double mu = 0.0, alpha = 0.0;
+  double mu = 0.0, alpha = 0.0, mu_stored = -1.0;
   int iter = 0, converged = 0;
   while (iter < max_iter) {
     ++iter;
     /* ---- backward pass ---- */
     double dV1 = 0.0, dV2 = 0.0;
     int failed = 0;
+    /* The quadratic terms (Qxx, Quu, Qux, the gains, P) of knot k depend on the data and on
+     * the free sets of knots k..N-1 only, not on the nominal: a pass after the first keeps
+     * those of the previous pass from the end of the horizon down to the first knot whose
+     * free set changed. */
+    int reuse = mu_stored == mu;
+    mu_stored = -1.0; /* valid again only once this pass completes */
     memcpy(P, QN, sizeof(double) * nxx);
     for (int a = 0; a < nx; ++a) {
       double t = qN[a];
@@ -327,37 +335,40 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
         Qu[ia] = t;
       }
       for (int e = 0; e < Bk.n; ++e) Qu[Bk.j[e]] += Bk.v[e] * p[Bk.i[e]];
-      /* PE = P E; PA = P + PE; Qxx = Q + A'PA = Q + PA + E'PA. */
-      memset(PE, 0, sizeof(double) * nxx);
-      for (int e = 0; e < Ek.n; ++e) {
-        int i = Ek.i[e], j = Ek.j[e];
-        double v = Ek.v[e];
-        for (int a = 0; a < nx; ++a) PE[a * nx + j] += P[a * nx + i] * v;
-      }
-      for (long s = 0; s < nxx; ++s) PA[s] = P[s] + PE[s];
-      for (long s = 0; s < nxx; ++s) Qxx[s] = Qk[s] + PA[s];
-      for (int e = 0; e < Ek.n; ++e) {
-        int i = Ek.i[e], j = Ek.j[e];
-        double v = Ek.v[e];
-        for (int b = 0; b < nx; ++b) Qxx[j * nx + b] += v * PA[i * nx + b];
-      }
-      /* Over the active (not pinned) inputs only: PB = P B; Quu = R + B'PB (+ mu I); Qux = S' + B'PA. */
-      memset(PB, 0, sizeof(double) * (size_t)nx * na);
-      for (int e = 0; e < Bk.n; ++e) {
-        int i = Bk.i[e], j = Bk.j[e];
-        double v = Bk.v[e];
-        for (int a = 0; a < nx; ++a) PB[a * na + j] += P[a * nx + i] * v;
-      }
-      for (int ia = 0; ia < na; ++ia) {
-        for (int ib = 0; ib < na; ++ib) Quu[ia * na + ib] = Rk[act[ia] * nu + act[ib]];
-        Quu[ia * na + ia] += mu;
-        for (int b = 0; b < nx; ++b) Qux[ia * nx + b] = AT(Sk, b, act[ia], nx, nu, col_major);
-      }
-      for (int e = 0; e < Bk.n; ++e) {
-        int i = Bk.i[e], j = Bk.j[e];
-        double v = Bk.v[e];
-        for (int b = 0; b < na; ++b) Quu[j * na + b] += v * PB[i * na + b];
-        for (int b = 0; b < nx; ++b) Qux[j * nx + b] += v * PA[i * nx + b];
+      double *Qxx_k = Qxx_all + k * nxx, *Quu_k = Quu_all + k * nuu, *Qux_k = Qux_all + k * nxu;
+      if (!reuse) {
+        /* PE = P E; PA = P + PE; Qxx = Q + A'PA = Q + PA + E'PA. */
+        memset(PE, 0, sizeof(double) * nxx);
+        for (int e = 0; e < Ek.n; ++e) {
+          int i = Ek.i[e], j = Ek.j[e];
+          double v = Ek.v[e];
+          for (int a = 0; a < nx; ++a) PE[a * nx + j] += P[a * nx + i] * v;
+        }
+        for (long s = 0; s < nxx; ++s) PA[s] = P[s] + PE[s];
+        for (long s = 0; s < nxx; ++s) Qxx_k[s] = Qk[s] + PA[s];
+        for (int e = 0; e < Ek.n; ++e) {
+          int i = Ek.i[e], j = Ek.j[e];
+          double v = Ek.v[e];
+          for (int b = 0; b < nx; ++b) Qxx_k[j * nx + b] += v * PA[i * nx + b];
+        }
+        /* Over the active (not pinned) inputs only: PB = P B; Quu = R + B'PB (+ mu I); Qux = S' + B'PA. */
+        memset(PB, 0, sizeof(double) * (size_t)nx * na);
+        for (int e = 0; e < Bk.n; ++e) {
+          int i = Bk.i[e], j = Bk.j[e];
+          double v = Bk.v[e];
+          for (int a = 0; a < nx; ++a) PB[a * na + j] += P[a * nx + i] * v;
+        }
+        for (int ia = 0; ia < na; ++ia) {
+          for (int ib = 0; ib < na; ++ib) Quu_k[ia * na + ib] = Rk[act[ia] * nu + act[ib]];
+          Quu_k[ia * na + ia] += mu;
+          for (int b = 0; b < nx; ++b) Qux_k[ia * nx + b] = AT(Sk, b, act[ia], nx, nu, col_major);
+        }
+        for (int e = 0; e < Bk.n; ++e) {
+          int i = Bk.i[e], j = Bk.j[e];
+          double v = Bk.v[e];
+          for (int b = 0; b < na; ++b) Quu_k[j * na + b] += v * PB[i * na + b];
+          for (int b = 0; b < nx; ++b) Qux_k[j * nx + b] += v * PA[i * nx + b];
+        }
       }
       /* Control step: the box QP over the bounds around the nominal. */
       for (int ia = 0; ia < na; ++ia) {
@@ -367,58 +378,67 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
         kk[ia] = 0.0; /* the nominal is feasible: start the box QP there */
       }
       int nf = 0;
-      if (box_qp(Quu, Qu, lo, hi, na, kk, free_idx, &nf, Lf, grad, step, trial) != 0) {
+      if (box_qp(Quu_k, Qu, lo, hi, na, kk, free_idx, &nf, Lf, grad, step, trial) != 0) {
         failed = 1;
         break;
       }
       memset(kall + k * nu, 0, sizeof(double) * nu);
       for (int ia = 0; ia < na; ++ia) kall[k * nu + act[ia]] = kk[ia];
-      memcpy(Quu_all + k * nuu, Quu, sizeof(double) * na * na);
-      memcpy(Qux_all + k * nxu, Qux, sizeof(double) * na * nx);
       memcpy(Qu_all + k * nu, Qu, sizeof(double) * na);
+      int same = reuse && nf == nf_all[k];
+      for (int f = 0; f < nf && same; ++f) same = is_free[k * nu + free_idx[f]];
       memset(is_free + k * nu, 0, sizeof(int) * nu);
       for (int f = 0; f < nf; ++f) is_free[k * nu + free_idx[f]] = 1; /* compact index */
-      /* Gains on the free inputs: K_F = -Quu_FF^-1 Qux_F (all nx right-hand sides at once, rows
-       * contiguous); clamped and pinned rows zero. */
+      nf_all[k] = nf;
+      const double *Quu = Quu_k, *Qux = Qux_k;
       double *K = Kall + k * nxu;
-      memset(K, 0, sizeof(double) * nxu);
-      for (int f = 0; f < nf; ++f)
-        for (int b = 0; b < nx; ++b) QuxF[f * nx + b] = Qux[free_idx[f] * nx + b];
-      for (int i = 0; i < nf; ++i) { /* L y = -Qux_F */
-        double *yi = KF + i * nx;
-        for (int b = 0; b < nx; ++b) yi[b] = -QuxF[i * nx + b];
-        for (int m = 0; m < i; ++m) {
-          double l = Lf[i * nf + m];
-          const double *ym = KF + m * nx;
-          for (int b = 0; b < nx; ++b) yi[b] -= l * ym[b];
+      if (same) { /* this knot's gains and P_k are the previous pass's */
+        for (int f = 0; f < nf; ++f) memcpy(KF + f * nx, K + act[free_idx[f]] * nx, sizeof(double) * nx);
+        memcpy(P, P_all + k * nxx, sizeof(double) * nxx);
+      } else {
+        /* Gains on the free inputs: K_F = -Quu_FF^-1 Qux_F (all nx right-hand sides at once, rows
+         * contiguous); clamped and pinned rows zero. */
+        memset(K, 0, sizeof(double) * nxu);
+        for (int f = 0; f < nf; ++f)
+          for (int b = 0; b < nx; ++b) QuxF[f * nx + b] = Qux[free_idx[f] * nx + b];
+        for (int i = 0; i < nf; ++i) { /* L y = -Qux_F */
+          double *yi = KF + i * nx;
+          for (int b = 0; b < nx; ++b) yi[b] = -QuxF[i * nx + b];
+          for (int m = 0; m < i; ++m) {
+            double l = Lf[i * nf + m];
+            const double *ym = KF + m * nx;
+            for (int b = 0; b < nx; ++b) yi[b] -= l * ym[b];
+          }
+          double inv = 1.0 / Lf[i * nf + i];
+          for (int b = 0; b < nx; ++b) yi[b] *= inv;
         }
-        double inv = 1.0 / Lf[i * nf + i];
-        for (int b = 0; b < nx; ++b) yi[b] *= inv;
-      }
-      for (int i = nf - 1; i >= 0; --i) { /* L' K_F = y */
-        double *yi = KF + i * nx;
-        for (int m = i + 1; m < nf; ++m) {
-          double l = Lf[m * nf + i];
-          const double *ym = KF + m * nx;
-          for (int b = 0; b < nx; ++b) yi[b] -= l * ym[b];
+        for (int i = nf - 1; i >= 0; --i) { /* L' K_F = y */
+          double *yi = KF + i * nx;
+          for (int m = i + 1; m < nf; ++m) {
+            double l = Lf[m * nf + i];
+            const double *ym = KF + m * nx;
+            for (int b = 0; b < nx; ++b) yi[b] -= l * ym[b];
+          }
+          double inv = 1.0 / Lf[i * nf + i];
+          for (int b = 0; b < nx; ++b) yi[b] *= inv;
         }
-        double inv = 1.0 / Lf[i * nf + i];
-        for (int b = 0; b < nx; ++b) yi[b] *= inv;
-      }
-      for (int f = 0; f < nf; ++f) memcpy(K + act[free_idx[f]] * nx, KF + f * nx, sizeof(double) * nx);
-      /* Value function: P = Qxx + Qux_F' K_F (symmetric); p = Qx + K'(Quu k + Qu) + Qux' k. */
-      for (int a = 0; a < nx; ++a) /* upper triangle, mirrored below */
-        for (int b = a; b < nx; ++b) P[a * nx + b] = 0.5 * (Qxx[a * nx + b] + Qxx[b * nx + a]);
-      for (int f = 0; f < nf; ++f) {
-        const double *qf = QuxF + f * nx, *kf = KF + f * nx;
-        for (int a = 0; a < nx; ++a) {
-          double qa = qf[a];
-          double *Pa = P + a * nx;
-          for (int b = a; b < nx; ++b) Pa[b] += qa * kf[b];
+        for (int f = 0; f < nf; ++f) memcpy(K + act[free_idx[f]] * nx, KF + f * nx, sizeof(double) * nx);
+        /* Value function: P = Qxx + Qux_F' K_F (symmetric); p = Qx + K'(Quu k + Qu) + Qux' k. */
+        for (int a = 0; a < nx; ++a) /* upper triangle, mirrored below */
+          for (int b = a; b < nx; ++b) P[a * nx + b] = 0.5 * (Qxx_k[a * nx + b] + Qxx_k[b * nx + a]);
+        for (int f = 0; f < nf; ++f) {
+          const double *qf = QuxF + f * nx, *kf = KF + f * nx;
+          for (int a = 0; a < nx; ++a) {
+            double qa = qf[a];
+            double *Pa = P + a * nx;
+            for (int b = a; b < nx; ++b) Pa[b] += qa * kf[b];
+          }
         }
+        for (int a = 0; a < nx; ++a)
+          for (int b = a + 1; b < nx; ++b) P[b * nx + a] = P[a * nx + b];
+        memcpy(P_all + k * nxx, P, sizeof(double) * nxx);
+        reuse = 0; /* P_k changed: the knots below recompute their quadratic terms */
       }
-      for (int a = 0; a < nx; ++a)
-        for (int b = a + 1; b < nx; ++b) P[b * nx + a] = P[a * nx + b];
       for (int ia = 0; ia < na; ++ia) {
         double t = Qu[ia];
         for (int ib = 0; ib < na; ++ib) t += Quu[ia * na + ib] * kk[ib];
@@ -441,6 +461,7 @@ int box_riccati(int N, int nx, int nu, const double *A, const double *B, const d
       }
       continue;
     }
+    mu_stored = mu; /* every knot's quadratic terms are this pass's */
     double expected = dV1 + dV2;
     if (-expected <= tol * (1.0 + fabs(J))) {
       converged = 1;
