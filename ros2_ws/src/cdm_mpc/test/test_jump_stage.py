@@ -1,0 +1,87 @@
+"""The MPC stage of the jumping loop: references and warm starts switched by the supervisor's phase."""
+
+import numpy as np
+import pytest
+
+from cdm_mpc.fast_solver import FastMpc
+from cdm_mpc.jump_stage import JumpMpc, plan_channels
+from cdm_mpc.problem import MpcConfig, MpcInputError, MpcState
+from cdm_mpc.reference import LandingReference, PlanReference
+from cdm_planner.library import TrajectoryLibrary
+from cdm_planner.supervisor import PhaseState
+
+
+@pytest.fixture(scope="module")
+def setup():
+    config = MpcConfig()
+    mpc = FastMpc(config)
+    plan = TrajectoryLibrary.load().trajectory("in_place")
+    return config, mpc, plan
+
+
+def state_at(reference, k=0):
+    return MpcState(r=reference.r[k], rd=reference.rd[k], h=reference.h[k], L=reference.L[k], rho=reference.rho[k])
+
+
+def phase(name, jump_id=1, t_start=0.5, shift=0.0):
+    return PhaseState(0.0, name, np.array([True, True]), jump_id=jump_id, t_start=t_start, shift=shift)
+
+
+def test_launch_and_flight_track_the_plan_retimed_by_the_shift(setup):
+    config, mpc, plan = setup
+    stage = JumpMpc(mpc)
+    plan_reference = PlanReference(plan, 0.5, config, mpc.dynamics.inertia)
+    state = state_at(plan_reference.window(0.6))
+    window = stage.window(0.6, state, phase("launch"), plan)
+    np.testing.assert_array_equal(window.r, plan_reference.window(0.6).r)
+    shifted = stage.window(1.25, state, phase("flight", shift=0.03), plan)
+    np.testing.assert_array_equal(shifted.r, plan_reference.window(1.22).r)  # plan time = t − shift
+    np.testing.assert_array_equal(shifted.contact, plan_reference.window(1.22).contact)
+
+
+def test_touchdown_switches_to_standing_up_where_the_robot_landed(setup):
+    config, mpc, plan = setup
+    stage = JumpMpc(mpc)
+    landed = MpcState(
+        r=np.array([0.02, 0.01, 0.55]), rd=np.zeros(3), h=np.zeros(3), L=np.zeros(3),
+        rho=PlanReference(plan, 0.5, config, mpc.dynamics.inertia).window(2.0).rho[0],
+    )  # fmt: skip
+    first = stage.window(1.3, landed, phase("landing"), plan)
+    assert isinstance(stage.landing, LandingReference)
+    assert first.contact.all() and np.allclose(first.r[0], landed.r)
+    assert first.r[-1, 2] == pytest.approx(plan.r[-1, 2])  # stands up to the plan's final height
+    # the landing reference is fixed at the touchdown tick: a later tick shifts along it
+    later = stage.window(1.4, landed, phase("landing"), plan)
+    np.testing.assert_allclose(later.r[0], first.r[10], atol=1e-12)
+
+
+def test_a_new_jump_solves_cold_and_later_ticks_warm(setup):
+    config, mpc, plan = setup
+    stage = JumpMpc(mpc, iterations=1, cold_iterations=10)
+    reference = PlanReference(plan, 0.5, config, mpc.dynamics.inertia)
+    first, window = stage.solve(0.5, state_at(reference.window(0.5)), phase("launch"), plan)
+    assert first.stats["iterations"] > 1
+    second, _ = stage.solve(0.51, state_at(reference.window(0.51)), phase("launch"), plan)
+    assert second.stats["iterations"] == 1
+    assert stage.previous is second
+    third, _ = stage.solve(0.5, state_at(reference.window(0.5)), phase("launch", jump_id=2), plan)
+    assert third.stats["iterations"] > 1  # another jump: cold again
+    channels, meta = plan_channels(mpc, first, window.contact, 0.5, jump_id=1)
+    n = config.knots + 1
+    assert meta["kind"] == "mpc_plan" and meta["state_stamp"] == 0.5 and meta["jump_id"] == 1
+    assert {k: v.shape for k, v in channels.items()} == {
+        "t": (n, 1), "stance": (n, 4), "r": (n, 3), "rd": (n, 3), "h": (n, 3), "L": (n, 3), "rho": (n, 12),
+        "f": (n, 12),
+    }  # fmt: skip
+    # the forces are the friction-pyramid coefficients through the edges; the last knot holds the last input
+    f = np.einsum("ij,kpj->kpi", mpc.dynamics.edges, first.beta)
+    np.testing.assert_allclose(channels["f"][:-1], f.reshape(-1, 12))
+    np.testing.assert_array_equal(channels["f"][-1], channels["f"][-2])
+
+
+def test_without_a_current_jump_there_is_nothing_to_track(setup):
+    config, mpc, plan = setup
+    idle = PhaseState(1.0, "stance", np.array([True, True]))
+    reference = PlanReference(plan, 0.5, config, mpc.dynamics.inertia)
+    with pytest.raises(MpcInputError, match="no jump is current"):
+        JumpMpc(mpc).solve(1.0, state_at(reference.window(0.5)), idle, plan)

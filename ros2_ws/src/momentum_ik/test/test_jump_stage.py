@@ -1,0 +1,43 @@
+"""The IK stage of the jumping loop: the supervisor's phase → stance, resyncs, WBC targets."""
+
+import numpy as np
+import pytest
+
+from kuavo_description.model import load_kuavo
+from momentum_ik.ik_controller import CentroidalIkController
+from momentum_ik.jump_stage import JumpIk, stance_override
+
+LEFT = np.array([True, False])
+
+
+@pytest.fixture(scope="module")
+def kuavo():
+    return load_kuavo()
+
+
+def test_stance_follows_the_phase():
+    assert stance_override("launch", LEFT) is None and stance_override("stance", LEFT) is None
+    np.testing.assert_array_equal(stance_override("flight", np.array([True, True])), np.zeros(4, bool))
+    np.testing.assert_array_equal(stance_override("landing", LEFT), [True, True, False, False])
+
+
+def test_resync_at_takeoff_and_touchdown_only_and_targets_by_phase(kuavo):
+    controller = CentroidalIkController(kuavo)
+    calls = []
+    original = controller.resync
+    controller.resync = lambda q, v: (calls.append(len(calls)), original(q, v))
+    stage = JumpIk(controller, force_feedforward=("launch",), momentum_task=("landing",))
+    q, v = kuavo.q_nominal.copy(), np.zeros(kuavo.pin_model.nv)
+    feet = np.array([True, True])
+    sequence = ["stance", "launch", "launch", "flight", "flight", "landing", "landing", "stance"]
+    references = []
+    for k, phase in enumerate(sequence):
+        _, ref = stage.step(0.002 * k, q, v, None, 0.002, phase, feet if phase != "landing" else LEFT)
+        references.append(ref)
+    assert len(calls) == 2  # entering flight and entering landing
+    by_phase = dict(zip(sequence, references, strict=True))
+    np.testing.assert_array_equal(by_phase["flight"].stance, np.zeros(4, bool))
+    np.testing.assert_array_equal(by_phase["landing"].stance, [True, True, False, False])
+    assert by_phase["landing"].h_ref is not None and by_phase["launch"].h_ref is None
+    assert by_phase["flight"].h_ref is None and by_phase["flight"].f_W is None
+    assert all(np.all(np.isfinite(r.q)) and r.a.shape == (kuavo.pin_model.nv,) for r in references)
