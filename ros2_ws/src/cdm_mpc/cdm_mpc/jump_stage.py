@@ -49,6 +49,10 @@ class JumpMpc:
     def solve(self, t: float, state, phase: PhaseState, plan: Trajectory) -> tuple[MpcSolution, MpcReference]:
         """One MPC tick: (solution, the window it tracked). The solution is the next warm start."""
         window = self.window(t, state, phase, plan)
+        return self.solve_window(t, state, window), window
+
+    def solve_window(self, t: float, state, window: MpcReference) -> MpcSolution:
+        """The solve of :meth:`solve` on a window :meth:`window` returned for this tick."""
         warm = self.previous is not None
         solution = self.mpc.solve(
             state,
@@ -59,7 +63,7 @@ class JumpMpc:
         if not (np.all(np.isfinite(solution.x)) and np.all(np.isfinite(solution.u))):
             raise MpcInputError(f"non-finite MPC solution at t={t:.3f} s")
         self.previous = solution
-        return solution, window
+        return solution
 
 
 def plan_channels(

@@ -154,7 +154,7 @@ class MpcNode(Node):
             return
         self.plan_id = phase.jump_id
         try:
-            solution, window = self.stage.solve(t, state, phase, plan)
+            solution = self.stage.solve_window(t, state, window)
             self.counts["solves"] += 1
             self.last_solve_ms = solution.stats["wall_time_s"] * 1e3
         except Exception as exc:  # any solver failure (incl. crocoddyl's own exception type): reuse, count, log

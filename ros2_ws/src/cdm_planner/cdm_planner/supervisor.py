@@ -85,10 +85,26 @@ class PhaseState:
 
 @dataclass(frozen=True)
 class QueuedJump:
+    """A placed plan with its start; ``takeoff`` and ``touchdown`` are the plan's own [s, sim time].
+
+    The plan's ballistic phase starts at its last stance knot (its force acts over the interval
+    before it, explicit Euler) and ends at the first stance knot after the flight.
+    """
+
     name: str
     plan: Trajectory  # placed in the world
     t_start: float
     jump_id: int
+    takeoff: float = math.inf
+    touchdown: float = math.inf
+
+    @classmethod
+    def of(cls, name: str, plan: Trajectory, t_start: float, jump_id: int) -> QueuedJump:
+        flight_knots = np.flatnonzero(~plan.stance)
+        if not flight_knots.size:
+            return cls(name, plan, t_start, jump_id)
+        takeoff = t_start + plan.t[flight_knots[0] - 1]
+        return cls(name, plan, t_start, jump_id, takeoff, t_start + plan.t[flight_knots[-1] + 1])
 
 
 class JumpSupervisor:
@@ -128,7 +144,7 @@ class JumpSupervisor:
         if jump_id <= 0:
             raise ValueError(f"jump_id must be positive, got {jump_id}")
         self._next_id = max(self._next_id, jump_id) + 1
-        queued = QueuedJump(name, plan, float(t_start), jump_id)
+        queued = QueuedJump.of(name, plan, float(t_start), jump_id)
         self.queue.append(queued)
         return queued
 
@@ -156,11 +172,7 @@ class JumpSupervisor:
             return self.phase
         plan, t_start = self.current.plan, self.current.t_start
         record = self.records[-1]
-        # The plan's ballistic phase starts at its last stance knot (its force acts over the
-        # interval before it, explicit Euler) and ends at the first stance knot after the flight.
-        flight_knots = np.flatnonzero(~plan.stance)
-        takeoff_time = t_start + plan.t[flight_knots[0] - 1] if flight_knots.size else np.inf
-        touchdown_time = t_start + plan.t[flight_knots[-1] + 1] if flight_knots.size else np.inf
+        takeoff_time, touchdown_time = self.current.takeoff, self.current.touchdown
         if self.phase == "launch":
             if self._held(not contact.any(), t) and t >= takeoff_time - self.early:
                 self.phase, record.takeoff, self._since = "flight", t, None

@@ -171,11 +171,17 @@ def run_jumps(
     for tick in range(n_ticks):
         t = round(frame.time * 1e9) / 1e9  # the frame's stamp in seconds, as every node converts it
         contact = np.array([frame.feet["l_sole"].in_contact, frame.feet["r_sole"].in_contact])
-        phase = supervisor.update(t, contact, float(adapter.state(q, v).r[2]))  # estimated CoM height
+        phase = supervisor.update(t, contact)
         decision = supervisor.state(t, contact)
-        if decision.active and tick % mpc_every == 0:
+        mpc_tick = decision.active and tick % mpc_every == 0
+        starting = decision.active and decision.active_since == t
+        # The MPC's state (CCRBI and all) only on the ticks that use it, once.
+        state = adapter.state(q, v) if mpc_tick or starting else None
+        if starting:
+            supervisor.records[-1].com_height_before = float(state.r[2])  # estimated CoM height
+        if mpc_tick:
             started = time.perf_counter()
-            solution, window = jump_mpc.solve(t, adapter.state(q, v), decision, supervisor.current.plan)
+            solution, window = jump_mpc.solve(t, state, decision, supervisor.current.plan)
             mpc_times.append(time.perf_counter() - started)
             plan = MpcPlan.from_channels(*plan_channels(mpc, solution, window.contact, t))  # what /mpc/plan carries
         elif not decision.active:
