@@ -140,7 +140,14 @@ class WbcConfig:
         damping: joint damping of the safe mode [N·m·s/rad].
         reference_timeout: a reference older than this switches to the safe mode [s].
         eps: ProxQP absolute tolerance (primal and dual residuals).
-        max_iter: ProxQP iteration cap.
+        max_iter: ProxQP's cap on outer iterations; a QP not solved within it counts as failed
+            (retried from scratch, then soft). The hard QP of a foot already leaving the ground
+            is infeasible, and ProxQP proves that only after 160–714 outer iterations
+            (0.06–0.24 s) at the 1e-8 infeasibility tolerance; a solved QP took ≤ 29 outer
+            iterations in the in-place jump (1400 QPs) and ≤ 335 (case 1) and ≤ 407 (case 3)
+            in its rare worst ticks. 100 bounds a failed attempt to 0.5–35 ms: the noisy
+            Case 3 spent 15.0 s of its 19.7 s wall time in failed attempts with 1000, 2.9 s of
+            8.5 s with 100 (in-place jump and Case 1: same takeoff, touchdown and landing).
     """
 
     w_torso: float = 10.0
@@ -167,4 +174,4 @@ class WbcConfig:
     damping: float = 2.0
     reference_timeout: float = 0.02
     eps: float = 1e-9
-    max_iter: int = 1000
+    max_iter: int = 100
