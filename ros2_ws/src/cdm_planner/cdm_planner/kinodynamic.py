@@ -68,7 +68,19 @@ class PlannerConfig:
             legs: the CoM rises 2.5 cm while its velocity jumps to 1.2 m/s), an artefact of the
             knot spacing no whole-body controller can reproduce; 12 m/s² (total force ≤ 2.2 m g)
             makes it crouch and push over 150 ms, and land over 150 ms.
-        max_iter, tol: IPOPT options.
+        position_integration: how q advances over a knot interval: "trapezoidal",
+            q_{k+1} = q_k ⊕ ½(q̇_k + q̇_{k+1}) Δt (exact for the piecewise-constant forces and
+            accelerations of Eq. 6b), or "euler", q_{k+1} = q_k ⊕ q̇_k Δt. The paper does not
+            say. Explicit Euler lags a constant acceleration by ½ a Δt² per interval, 1.5 cm at
+            the launch's 12 m/s² and Table II's 50 ms: the Euler plans reached their takeoff
+            velocity (1.22 m/s in the in-place jump) on a 3.8 cm stroke that needs ≈ 19 m/s²,
+            and the robot, pushing at the planned forces, took off at ≈ 0.8 m/s.
+        max_iter, tol: IPOPT options. The cold solve of forward_2.0 takes 1336 iterations
+            (trapezoidal integration; 500 sufficed with Euler).
+        warm_max_iter: IPOPT's iteration cap from a warm start. Warm starts that work converge
+            in 7–20 iterations; between the fast library entries (1.6–1.9 m/s) they did not
+            converge in 500 (≈ 2 min), where a cold start converged in 144–223 (1.6, 1.75 m/s),
+            so a warm start gives up early and the online planner falls back to a cold one.
     """
 
     f_max: float = 2000.0
@@ -83,8 +95,16 @@ class PlannerConfig:
     w_posture: float = 1.0
     w_force_rate: float = 0.0
     max_vertical_acceleration: float = 12.0
-    max_iter: int = 500
+    position_integration: str = "trapezoidal"
+    max_iter: int = 3000
+    warm_max_iter: int = 100
     tol: float = 1e-8
+
+    def __post_init__(self) -> None:
+        if self.position_integration not in ("trapezoidal", "euler"):
+            raise ValueError(
+                f"position_integration must be 'trapezoidal' or 'euler', got {self.position_integration!r}"
+            )
 
 
 @dataclass
@@ -234,12 +254,18 @@ class KinodynamicPlanner:
             opti.subject_to(RD[:, k + 1] == RD[:, k] + RDD[:, k] * dt)
             opti.subject_to(H[:, k + 1] == H[:, k] + HD[:, k] * dt)
             quat = q[3:7]
-            R_WB = quat_to_rotation(quat)
-            opti.subject_to(Q[0:3, k + 1] == q[0:3] + R_WB @ v[0:3] * dt)
-            dq = ca.vertcat(0.5 * v[3:6] * dt, 1.0)
+            v_W_base = quat_to_rotation(quat) @ v[0:3]
+            omega, joint_rates = v[3:6], v[kuavo.pin_v_index]
+            if c.position_integration == "trapezoidal":
+                v_next = V[:, k + 1]
+                v_W_base = 0.5 * (v_W_base + quat_to_rotation(Q[3:7, k + 1]) @ v_next[0:3])
+                omega = 0.5 * (omega + v_next[3:6])
+                joint_rates = 0.5 * (joint_rates + v_next[kuavo.pin_v_index])
+            opti.subject_to(Q[0:3, k + 1] == q[0:3] + v_W_base * dt)
+            dq = ca.vertcat(0.5 * omega * dt, 1.0)
             nxt = _quat_mul(quat, dq)
             opti.subject_to(Q[3:7, k + 1] == nxt / ca.norm_2(nxt))
-            opti.subject_to(Q[joints, k + 1] == q[joints] + v[kuavo.pin_v_index] * dt)
+            opti.subject_to(Q[joints, k + 1] == q[joints] + joint_rates * dt)
 
         # Boundary conditions: standing still at q* at the start; still, joints at q*, level at the end.
         opti.subject_to(Q[:, 0] == q_star)
@@ -321,7 +347,7 @@ class KinodynamicPlanner:
         """Cold: IPOPT's own initialisation. Warm: start from the guess's primal and dual values
         (the nearest library entry) with small bound pushes, which cuts the iterations ~10x."""
         opts = {
-            "max_iter": self.config.max_iter,
+            "max_iter": self.config.warm_max_iter if mode == "warm" else self.config.max_iter,
             "tol": self.config.tol,
             "print_level": 0,
             "sb": "yes",

@@ -67,12 +67,18 @@ def library_dir() -> Path:
     return source_library_dir()
 
 
+ITERATION_CAPS = ("max_iter", "warm_max_iter")
+"""Planner options a converged solution does not depend on (left out of the fingerprint)."""
+
+
 def fingerprint(config: PlannerConfig) -> str:
-    """SHA-256 over what a stored solution depends on: format version, URDF and planner configuration."""
+    """SHA-256 over what a stored solution depends on: format version, URDF and planner configuration
+    (without the iteration caps)."""
     digest = hashlib.sha256()
     digest.update(f"format={FORMAT_VERSION}\n".encode())
     digest.update(urdf_path().read_bytes())
-    digest.update(json.dumps(dataclasses.asdict(config), sort_keys=True).encode())
+    fields = {k: v for k, v in dataclasses.asdict(config).items() if k not in ITERATION_CAPS}
+    digest.update(json.dumps(fields, sort_keys=True).encode())
     return digest.hexdigest()
 
 

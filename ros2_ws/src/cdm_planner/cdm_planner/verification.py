@@ -26,6 +26,8 @@ class Verification:
         linear_dynamics: max |m r̈ − Σ f − m g| (6b) [N].
         angular_dynamics: max |ḣ − Σ (ρ − r) × f| (6a) [N·m].
         integration: max residual of ṙ_{k+1} = ṙ_k + r̈ Δt and h_{k+1} = h_k + ḣ Δt.
+        configuration: max residual of the configuration update q_{k+1} = q_k ⊕ q̇ Δt with the
+            planner's ``position_integration`` (joints [rad], base position [m], quaternion).
         momentum: max |A(q) q̇ − [m ṙ; h]| with Pinocchio's A (5a).
         com: max |com(q) − r| with Pinocchio (5b) [m].
         contact_points: max |p_frame(q) − ρ| with Pinocchio (5c) [m].
@@ -46,6 +48,7 @@ class Verification:
     linear_dynamics: float
     angular_dynamics: float
     integration: float
+    configuration: float
     momentum: float
     com: float
     contact_points: float
@@ -76,6 +79,8 @@ def verify(trajectory: Trajectory, kuavo: KuavoModel, config: PlannerConfig) -> 
         np.abs(tr.rd[1:] - tr.rd[:-1] - tr.rdd[:-1] * dt).max(),
         np.abs(tr.h[1:] - tr.h[:-1] - tr.hd[:-1] * dt).max(),
     )
+
+    configuration = _configuration_residual(tr, kuavo, config.position_integration, dt)
 
     model, data = kuavo.pin_model, kuavo.create_pin_data()
     momentum = com = points = 0.0
@@ -108,6 +113,7 @@ def verify(trajectory: Trajectory, kuavo: KuavoModel, config: PlannerConfig) -> 
         linear_dynamics=float(np.abs(m * tr.rdd - tr.f.sum(axis=1) - m * gravity).max()),
         angular_dynamics=float(np.abs(tr.hd - moment).max()),
         integration=float(integration),
+        configuration=float(configuration),
         momentum=float(momentum),
         com=float(com),
         contact_points=float(points),
@@ -124,3 +130,26 @@ def verify(trajectory: Trajectory, kuavo: KuavoModel, config: PlannerConfig) -> 
         takeoff_velocity_error=float(abs(tr.rd[k, 0] - spec.takeoff_velocity_x)),
         apex_rise_error=float(apex_error),
     )
+
+
+def _configuration_residual(tr: Trajectory, kuavo: KuavoModel, scheme: str, dt: float) -> float:
+    """The planner's configuration update, evaluated with numpy on the solution."""
+    q, v = tr.q, tr.v
+    R = np.array([pin.Quaternion(qk[6], *qk[3:6]).toRotationMatrix() for qk in q])
+    v_W = np.einsum("kij,kj->ki", R, v[:, 0:3])
+    omega, rates = v[:, 3:6], v[:, kuavo.pin_v_index]
+    if scheme == "trapezoidal":
+        v_W, omega, rates = (0.5 * (x[:-1] + x[1:]) for x in (v_W, omega, rates))
+    else:
+        v_W, omega, rates = v_W[:-1], omega[:-1], rates[:-1]
+    joints = kuavo.pin_q_index
+    worst = max(
+        np.abs(q[1:, joints] - q[:-1, joints] - rates * dt).max(),
+        np.abs(q[1:, 0:3] - q[:-1, 0:3] - v_W * dt).max(),
+    )
+    for k in range(len(q) - 1):
+        a = q[k, 3:7]
+        b = np.r_[0.5 * omega[k] * dt, 1.0]
+        nxt = np.r_[a[3] * b[0:3] + b[3] * a[0:3] + np.cross(a[0:3], b[0:3]), a[3] * b[3] - a[0:3] @ b[0:3]]
+        worst = max(worst, np.abs(q[k + 1, 3:7] - nxt / np.linalg.norm(nxt)).max())
+    return float(worst)

@@ -28,7 +28,10 @@ def test_cold_solve_converges_and_passes_the_checks(planner, cold):
     )
     assert s["status"] == "Solve_Succeeded" and not s["warm_started"]
     v = verify(cold, planner.kuavo, planner.config)
-    assert max(v.linear_dynamics, v.angular_dynamics, v.integration, v.momentum, v.com, v.contact_points) <= 1e-6
+    assert (
+        max(v.linear_dynamics, v.angular_dynamics, v.integration, v.configuration, v.momentum, v.com, v.contact_points)
+        <= 1e-6
+    )
     assert v.torque_ratio <= planner.config.torque_fraction + 1e-6
     assert v.takeoff_velocity_error <= 0.02
 

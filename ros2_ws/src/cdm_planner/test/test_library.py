@@ -38,7 +38,15 @@ def test_entry_satisfies_the_constraints_and_meets_its_target(library, kuavo, na
     tr = library.trajectory(name)
     v = verify(tr, kuavo, CONFIG)
     print(f"\n{name}: {v.as_dict()}")
-    for residual in ("linear_dynamics", "angular_dynamics", "integration", "momentum", "com", "contact_points"):
+    for residual in (
+        "linear_dynamics",
+        "angular_dynamics",
+        "integration",
+        "configuration",
+        "momentum",
+        "com",
+        "contact_points",
+    ):
         assert getattr(v, residual) <= RESIDUAL, residual
     assert v.stance_slip <= RESIDUAL  # (5d): stance points neither slide nor leave the ground
     assert v.flight_force <= RESIDUAL and v.pyramid <= 1e-9
@@ -101,3 +109,11 @@ def test_nearest_entry_is_of_the_same_kind(library):
     assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=1.3)).spec.name == "forward_1.5"
     assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=0.1)).spec.name == "forward_0.5"
     assert library.nearest(LIBRARY[0]).spec.name == LIBRARY[0].name
+
+
+def test_the_fingerprint_ignores_iteration_caps_only():
+    from cdm_planner.library import fingerprint
+
+    assert fingerprint(PlannerConfig(max_iter=7, warm_max_iter=3)) == fingerprint(PlannerConfig())
+    assert fingerprint(PlannerConfig(position_integration="euler")) != fingerprint(PlannerConfig())
+    assert fingerprint(PlannerConfig(f_max=1500.0)) != fingerprint(PlannerConfig())
