@@ -7,7 +7,8 @@ in-process loop and ``mpc_node`` (supervised), so both solve the same problems:
   (:class:`~cdm_mpc.reference.PlanReference`), later ticks one real-time iteration
   (``iterations``) from the previous solution shifted by one knot;
 * in launch and flight the window is the plan's at plan time t − shift (the supervisor
-  re-aligns it at the measured takeoff);
+  re-aligns it at the measured takeoff), shifted on the ground to where the feet stand at
+  the jump's first tick (:func:`anchored`);
 * from the measured touchdown on, :class:`~cdm_mpc.reference.LandingReference`: stand up
   where the robot landed, to the plan's final CoM height.
 """
@@ -20,13 +21,26 @@ from cdm_mpc.fast_solver import FastMpc
 from cdm_mpc.problem import MpcInputError, MpcReference, MpcSolution
 from cdm_mpc.reference import LandingReference, PlanReference
 from cdm_planner.kinodynamic import Trajectory
+from cdm_planner.online import place_in_world
 from cdm_planner.supervisor import PhaseState
 
 
+def anchored(plan: Trajectory, rho_W: np.ndarray) -> Trajectory:
+    """The plan shifted in x, y so that its first knot's contact points are centred on ``rho_W`` (4, 3).
+
+    A jump queued behind another is placed where that one was planned to end, but the
+    robot lands elsewhere: 12 cm short after the first forward jump of Case 2, and the
+    second launch, chasing a CoM reference 12 cm ahead of the feet, left the ground with
+    0.24 m/s of the planned 1.1 m/s upward.
+    """
+    offset = np.asarray(rho_W, dtype=float)[:, 0:2].mean(axis=0) - plan.rho[0, :, 0:2].mean(axis=0)
+    return place_in_world(plan, offset, 0.0)
+
+
 class JumpMpc:
-    def __init__(self, mpc: FastMpc, iterations: int = 1, cold_iterations: int = 10) -> None:
+    def __init__(self, mpc: FastMpc, iterations: int = 1, cold_iterations: int = 10, anchor: bool = True) -> None:
         self.mpc, self.config = mpc, mpc.config
-        self.iterations, self.cold_iterations = iterations, cold_iterations
+        self.iterations, self.cold_iterations, self.anchor = iterations, cold_iterations, anchor
         self.jump_id = 0
         self.reference: PlanReference | None = None
         self.landing: LandingReference | None = None
@@ -37,6 +51,8 @@ class JumpMpc:
         if not phase.active:
             raise MpcInputError(f"no jump is current at t={t:.3f} s: the jump MPC has nothing to track")
         if phase.jump_id != self.jump_id or self.reference is None:
+            if self.anchor:
+                plan = anchored(plan, state.rho)
             self.reference = PlanReference(plan, phase.t_start, self.config, self.mpc.dynamics.inertia)
             self.jump_id, self.previous, self.landing = phase.jump_id, None, None
         if phase.phase == "landing":

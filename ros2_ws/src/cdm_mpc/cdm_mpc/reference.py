@@ -1,9 +1,13 @@
 """The MPC's reference over its horizon, sampled from the planner's jump.
 
 ROS-free. :class:`PlanReference` resamples a plan once at the MPC's Δt = 10 ms (the
-planner's knots are 50 ms apart): r, ṙ, h and ρ linearly; the contact state of a
-sample is the planner's state of the interval it falls in (the planner's force at knot
-k acts over [t_k, t_{k+1})). Before the plan starts and after it ends the reference
+planner's knots are 50 ms apart): r, ṙ, h and ρ linearly; a sample is in stance when
+both knots of the planner's interval it falls in are (the planner's force at knot k acts
+over [t_k, t_{k+1}), and the interval after the last stance knot is the start of the
+ballistic phase: its force is the small remainder IPOPT leaves at takeoff, 15 N in the
+in-place jump). Counting that interval as stance kept the feet on the ground for 50 ms
+after the planned liftoff, the CoM kept rising over them and the knees went through
+straight onto their +10° stop at ≈ 50 rad/s. Before the plan starts and after it ends the reference
 holds its first / last knot (standing).
 
 The plan has no L, so the reference integrates it with the MPC's own inertia model
@@ -54,7 +58,8 @@ class PlanReference:
         self.h = _interpolate(t, plan.t, plan.h)
         self.rho = _interpolate(t, plan.t, plan.rho)
         self.f = plan.f[interval]  # the planner's forces are piecewise constant over its intervals
-        self.contact = np.repeat(plan.stance[interval][:, None], 4, axis=1)
+        ends = np.minimum(interval + 1, len(plan.t) - 1)
+        self.contact = np.repeat((plan.stance[interval] & plan.stance[ends])[:, None], 4, axis=1)
         xi = self.r - self.rho.mean(axis=1)
         self.L = inertia.integrate_orientation(np.zeros(3), xi[:-1], self.h[:-1], dt)
         qx, qy, qz, qw = plan.q[-1, 3:7]

@@ -131,6 +131,7 @@ def test_the_mpc_subproblem_matches_boxfddp():
     fast = FastMpc(config, lq_solver="boxfddp")
     kernel = BoxRiccati()
     windows = PlanReference(TrajectoryLibrary.load().trajectory("in_place"), 0.0, config, fast.dynamics.inertia)
+    compared = 0
     for t in (0.3, 1.0, 1.2, 1.35):
         ref = windows.window(t)
         state = MpcState(r=ref.r[0], rd=ref.rd[0], h=ref.h[0], L=ref.L[0], rho=ref.rho[0])
@@ -145,11 +146,16 @@ def test_the_mpc_subproblem_matches_boxfddp():
         J_ddp, J = cost(lq, rollout(lq, du_ddp), du_ddp), cost(lq, sol.dx, sol.du)
         assert sol.converged and J <= J_ddp + 1e-9 * abs(J_ddp), (t, J, J_ddp)
         assert abs(J - J_ddp) <= 1e-7 * abs(J_ddp), (t, J, J_ddp)
-        np.testing.assert_allclose(sol.du, du_ddp, atol=1e-4)
+        # δu is compared where BoxFDDP converged. At t = 1.0 (the touchdown) it stops after 3
+        # iterations at 4e-5 of its stopping criterion, at a cost above the kernel's (asserted above).
+        if fast.solver.stop <= 1e-7:
+            compared += 1
+            np.testing.assert_allclose(sol.du, du_ddp, atol=1e-4)
         # linearise hands the kernel column-major views (no copy); row-major copies give the same solution
         assert lq.A.transpose(0, 2, 1).flags.c_contiguous and not lq.A.flags.c_contiguous
         row_major = dataclasses.replace(lq, **{n: np.ascontiguousarray(getattr(lq, n)) for n in ("A", "B", "Q", "N")})
         np.testing.assert_allclose(kernel.solve(row_major).du, sol.du, rtol=0, atol=1e-10)
+    assert compared >= 3
 
 
 def test_bad_input_is_rejected_with_a_clear_error(kernel):

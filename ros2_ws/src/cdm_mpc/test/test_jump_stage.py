@@ -29,7 +29,7 @@ def phase(name, jump_id=1, t_start=0.5, shift=0.0):
 
 def test_launch_and_flight_track_the_plan_retimed_by_the_shift(setup):
     config, mpc, plan = setup
-    stage = JumpMpc(mpc)
+    stage = JumpMpc(mpc, anchor=False)  # the feet stand where the plan starts (to rounding)
     plan_reference = PlanReference(plan, 0.5, config, mpc.dynamics.inertia)
     state = state_at(plan_reference.window(0.6))
     window = stage.window(0.6, state, phase("launch"), plan)
@@ -37,6 +37,18 @@ def test_launch_and_flight_track_the_plan_retimed_by_the_shift(setup):
     shifted = stage.window(1.25, state, phase("flight", shift=0.03), plan)
     np.testing.assert_array_equal(shifted.r, plan_reference.window(1.22).r)  # plan time = t − shift
     np.testing.assert_array_equal(shifted.contact, plan_reference.window(1.22).contact)
+
+
+def test_a_new_jump_is_anchored_where_the_feet_stand(setup):
+    config, mpc, plan = setup
+    reference = PlanReference(plan, 0.5, config, mpc.dynamics.inertia)
+    state = state_at(reference.window(0.5))
+    offset = np.array([-0.12, 0.04, 0.0])  # the robot landed 12 cm short of where this plan starts
+    moved = MpcState(r=state.r + offset, rd=state.rd, h=state.h, L=state.L, rho=state.rho + offset)
+    window = JumpMpc(mpc).window(0.6, moved, phase("launch"), plan)
+    np.testing.assert_allclose(window.r, reference.window(0.6).r + offset, atol=1e-12)
+    np.testing.assert_allclose(window.rho, reference.window(0.6).rho + offset, atol=1e-12)
+    np.testing.assert_array_equal(window.contact, reference.window(0.6).contact)
 
 
 def test_touchdown_switches_to_standing_up_where_the_robot_landed(setup):
