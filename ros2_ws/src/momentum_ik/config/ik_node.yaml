@@ -11,8 +11,11 @@ ik_node:
       k_rho: 10.0          # Table II
       k_r: 10.0            # Table II
       k_R: 10.0            # Table II: 1 (see momentum_ik.config.CmikConfig)
+      k_R_flight: 1.0      # the same in flight, where the angular momentum is conserved
     landing:
       kp_xi: 0.1           # Table II
       kd_xi: 0.03
       kp_theta: 0.5
       kd_theta: 0.2
+      leg_vector: touchdown  # xi^mpc: the MPC's leg vector at the planned touchdown (or: current)
+      foot_rate: planned     # the rho-dot in xi-dot^est: the MPC's (or: measured)

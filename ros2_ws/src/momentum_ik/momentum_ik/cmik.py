@@ -26,7 +26,9 @@ Choices the paper leaves open, written here once:
 * The paper's norms are squared (a least-squares QP, solved by one KKT system).
 * Eq. (21)'s linear block is scaled by the mass, m k_r (r^mpc − r^fk), so k_r = 10 is a
   CoM-velocity gain in 1/s; its angular block (a torso-frame vector) is rotated into the
-  world frame, where h lives.
+  world frame, where h lives. In flight (no contact point in stance) the angular augment
+  uses ``k_R_flight`` (default 0): the angular momentum is conserved then, and an augment
+  asks for momentum the robot does not have.
 * The foot constraint keeps the 5 independent rows per foot
   (:func:`momentum_ik.kinematics.independent_point_rows`); the 12 heel/toe rows have rank 10.
 * ρ^mpc is the MPC's contact points in stance and the landing controller's ρ^des in flight;
@@ -120,6 +122,7 @@ class _CmikBase:
         self.W_qdot = np.array([c.w_qdot_base] * 6 + [c.w_qdot_joint] * (self.model.nv - 6))
         self.q: np.ndarray | None = None
         self.v = np.zeros(self.model.nv)
+        self.in_flight = False  # no contact point in stance: Eq. (21)'s orientation augment uses k_R_flight
         self.softened = 0  # ticks where Eq. (19)'s foot constraint was softened near a singularity
 
     def reset(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -176,7 +179,8 @@ class SimplifiedCmik(_CmikBase):
         R_fk, R_star = kin.R_WB, target.R_W_torso_nominal
         H = np.empty(6)
         H[:3] = kin.mass * (target.v_W_com + c.k_r * (target.p_W_com - kin.p_W_com))
-        H[3:] = target.h + c.k_R * (R_fk @ vee_skew(R_fk.T @ R_star - R_star.T @ R_fk))
+        k_R = c.k_R_flight if self.in_flight else c.k_R
+        H[3:] = target.h + k_R * (R_fk @ vee_skew(R_fk.T @ R_star - R_star.T @ R_fk))
         return H
 
     def foot_constraint(self, target: CentroidalTarget) -> tuple[np.ndarray, np.ndarray]:

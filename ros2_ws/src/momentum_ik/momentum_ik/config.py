@@ -48,6 +48,14 @@ class CmikConfig:
         k_R: torso-orientation feedback gain of Eq. (21) [N·m·s]. Table II gives 1; with our
             reading of Eq. (21) (an angle in rad added to h in N·m·s) the torso pitched 4.4°
             during the in-place launch with 1 and 0.6° with 10, so the default is 10.
+        k_R_flight: the same gain while no contact point is in stance. In flight the angular
+            momentum is conserved, so Eq. (21)'s orientation augment asks the IK for momentum
+            the robot does not have, and the IK's reference then wants the torso level and the
+            feet forward at once, which conservation forbids: in the in-place jump (h_y ≈
+            +0.5 N·m·s after takeoff) with 10 the WBC got −10 of −45 rad/s² torso pitch and 0
+            of +45 m/s² heel acceleration, and the heels landed 5 cm behind. Case 3 (3 jumps,
+            noise), seeds 0–3, jumps landed: 12/12 with 0 (peak tilt 23–40°), 12/12 with 1
+            (21–24°), 4/12 with 3, 3/12 with 10.
         w_linear_momentum: W_cm on the linear-momentum rows [1/(kg·m/s)²].
         w_angular_momentum: W_cm on the angular-momentum rows [1/(N·m·s)²].
         w_qdot_base: W_q̇ on the base twist (regularisation).
@@ -66,6 +74,7 @@ class CmikConfig:
     k_rho: float = 10.0
     k_r: float = 10.0
     k_R: float = 10.0
+    k_R_flight: float = 1.0
     w_linear_momentum: float = 1.0
     w_angular_momentum: float = 1.0
     w_qdot_base: float = 1e-6
@@ -95,6 +104,16 @@ class LandingGains:
             noise, seeds 0–7, two runs each: 3 and 2 of 8 land with the bounds, 0 and 1 of 8
             without (the runs differ by numpy's summation-order noise, amplified by the jump).
         max_length_correction: bound on |‖ξ^des‖ − ‖ξ^mpc‖| [m] (0: no bound).
+        leg_vector: which ξ^mpc: "touchdown", the MPC's leg vector at the foot's next stance
+            knot (its planned landing posture), or "current", the MPC's plan at the tick. The
+            MPC solves from the measured state, so its ξ at the tick is the measured one and
+            the law then steers toward where the feet already are: in-place jump with noise,
+            seeds 0–7, 1/8 land with "current", 8/8 with "touchdown".
+        foot_rate: the ρ̇ in ξ̇^est: "planned", the MPC's foot rate (ξ̇^mpc − ξ̇^est is then the
+            CoM-velocity error), or "measured", the feet's own estimated velocity. "measured"
+            closes a loop through the WBC's foot tracking: the torso pitched ±5° at 12 Hz in
+            flight without noise and the hip yaws swung ±0.3 rad with it. Case 3, seeds 0–3:
+            12/12 jumps land with "planned", 6/12 with "measured".
     """
 
     kp_xi: float = 0.1
@@ -103,6 +122,14 @@ class LandingGains:
     kd_theta: float = 0.2
     max_direction_correction: float = 0.2
     max_length_correction: float = 0.05
+    leg_vector: str = "touchdown"
+    foot_rate: str = "planned"
+
+    def __post_init__(self) -> None:
+        if self.leg_vector not in ("touchdown", "current"):
+            raise ConfigError(f"leg_vector must be 'touchdown' or 'current', got {self.leg_vector!r}")
+        if self.foot_rate not in ("planned", "measured"):
+            raise ConfigError(f"foot_rate must be 'planned' or 'measured', got {self.foot_rate!r}")
 
 
 @dataclass(frozen=True)

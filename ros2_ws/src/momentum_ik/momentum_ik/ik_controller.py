@@ -143,6 +143,7 @@ class CentroidalIkController:
             if self.mode != "hold":  # entering hold: stand where the robot is now
                 self.hold = self._hold_target()
             target, stance, mode = self.hold, np.ones(4, dtype=bool), "hold"
+        self.ik.in_flight = not bool(np.any(stance))
         ref = self.ik.step(target, dt)
         switched = usable and plan is not self._last_plan and self._last_plan is not None
         if self._v_previous is None or mode != self.mode:
@@ -173,15 +174,22 @@ class CentroidalIkController:
         if not np.all(stance):
             m = self.measured
             H = m.A_G @ v
+            rho_mpc, rho_dot_mpc = s.p_W_contacts, s.v_W_contacts
+            if self.landing.gains.leg_vector == "touchdown":
+                rho_mpc = s.p_W_com - plan.touchdown_legs(t)
+                rho_dot_mpc = np.tile(s.v_W_com, (4, 1))
+            v_W_contacts_est = (m.J_W_contacts @ v).reshape(4, 3)
+            if self.landing.gains.foot_rate == "planned":
+                v_W_contacts_est = rho_dot_mpc
             landing = self.landing.targets(
                 p_W_com_est=m.p_W_com,
                 v_W_com_est=H[:3] / m.mass,
                 p_W_contacts_est=m.p_W_contacts,
-                v_W_contacts_est=(m.J_W_contacts @ v).reshape(4, 3),
+                v_W_contacts_est=v_W_contacts_est,
                 p_W_com_mpc=s.p_W_com,
                 v_W_com_mpc=s.v_W_com,
-                p_W_contacts_mpc=s.p_W_contacts,
-                v_W_contacts_mpc=s.v_W_contacts,
+                p_W_contacts_mpc=rho_mpc,
+                v_W_contacts_mpc=rho_dot_mpc,
             )
             # Eq. (22) places the feet relative to the estimated CoM; the IK realises that leg
             # vector ρ^des − r^est at its own CoM, so the legs get the commanded length and

@@ -8,7 +8,11 @@ the CoM to the contact point, the direction Eq. (22)'s last line places the foot
     θ^des = θ^mpc + k_p^θ (θ^mpc − θ^est) + k_d^θ (θ̇^mpc − θ̇^est)          (22)
     ρ^des = r^est + ‖ξ^des‖ θ^des / ‖θ^des‖
 
-with θ̇ = −(I − θθᵀ) ξ̇ / ‖ξ‖. Our addition: the feedback's correction is bounded, the
+with θ̇ = −(I − θθᵀ) ξ̇ / ‖ξ‖. The caller chooses ξ^mpc and ξ̇^est
+(:class:`~momentum_ik.config.LandingGains` ``leg_vector``, ``foot_rate``): by default ξ^mpc is
+the MPC's leg vector at the foot's planned touchdown, and ξ̇^est = ṙ^est − ρ̇^mpc, so the
+derivative terms act on the CoM-velocity error, not on the feet's own motion. Our addition:
+the feedback's correction is bounded, the
 direction θ^des/‖θ^des‖ to within ``max_direction_correction`` of θ^mpc and the length
 ‖ξ^des‖ to within ``max_length_correction`` of ‖ξ^mpc‖ (:class:`~momentum_ik.config.LandingGains`
 says why). The paper names θ an Euler-angle vector in Eq. (11)'s text but

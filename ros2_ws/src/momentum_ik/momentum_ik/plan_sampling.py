@@ -113,3 +113,17 @@ class MpcPlan:
             stance=self.stance[i].copy(),
             f_W_contacts=None if self.f is None else self.f[i].copy(),
         )
+
+    def touchdown_legs(self, t: float) -> np.ndarray:
+        """ξ = r − ρ (4, 3) of each contact point at its next stance knot after t (the last knot if none).
+
+        The MPC plans the swing feet from where they were measured toward its landing; its
+        leg vector at touchdown is the landing posture Eq. (22) steers the feet to.
+        """
+        i = int(np.clip(np.searchsorted(self.t, float(t), side="right") - 1, 0, self.t.size - 1))
+        xi = np.empty((4, 3))
+        for point in range(4):
+            ahead = np.flatnonzero(self.stance[i:, point])
+            k = i + int(ahead[0]) if ahead.size else self.t.size - 1
+            xi[point] = self.r[k] - self.rho[k, point]
+        return xi
