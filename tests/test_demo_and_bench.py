@@ -26,20 +26,22 @@ def test_demo_program(tmp_path):
         [str(REPO_ROOT / "kuavo"), "demo", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "STANDING after the push" in result.stdout and "jump: 1/1 jumps landed" in result.stdout
+    assert "STANDING after the push" in result.stdout and "case3: 3/3 jumps landed" in result.stdout
     assert "jump graph: LANDED" in result.stdout
     (run,) = tmp_path.glob("*-demo")
     assert {"summary.json", "drop.png"} <= {p.name for p in (run / "drop").iterdir()}
     assert (run / "stand-graph" / "bag" / "metadata.yaml").is_file()
     assert (run / "stand-graph" / "sim_summary.json").is_file()
-    assert (run / "jump" / "bag" / "metadata.yaml").is_file() and (run / "jump" / "review.png").is_file()
+    assert (run / "case3" / "bag" / "metadata.yaml").is_file() and (run / "case3" / "review.png").is_file()
     assert (run / "jump-graph" / "bag" / "metadata.yaml").is_file() and (
         run / "jump-graph" / "comparison.json"
     ).is_file()
     rows = json.loads((run / "summary.json").read_text())
-    assert [r["scenario"] for r in rows] == ["drop", "stand-graph", "jump-graph", "jump"] and all(r["ok"] for r in rows)
-    (jump,) = rows[3]["review"]["jumps"]
-    assert jump["landed"] and jump["com_rise"] > 0.04
+    assert [r["scenario"] for r in rows] == ["drop", "stand-graph", "jump-graph", "case3"] and all(
+        r["ok"] for r in rows
+    )
+    jumps = rows[3]["review"]["jumps"]
+    assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.07 for j in jumps), jumps
     assert "ALL OK" in result.stdout and str(run) in result.stdout
 
 

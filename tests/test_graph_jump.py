@@ -39,7 +39,7 @@ def test_every_stage_answers_every_tick(run):
         assert counts[topic] == 1650, (topic, counts)
     assert counts["/planner/reference"] == 1 and counts["/cmd_jump"] == 1
     # the MPC solves on every 10 ms tick while the jump is current (0.5 s … end of landing)
-    assert 150 <= counts["/mpc/plan"] <= 200, counts
+    assert 150 <= counts["/mpc/plan"] <= 210, counts  # 2.0 s of plan + the touchdown's shift, at 100 Hz
     mpc = last_diagnostics(run.bag, "mpc_node")
     assert mpc["failed"] == "0" and mpc["reused"] == "0" and mpc["rejected"] == "0", mpc
     ik = last_diagnostics(run.bag, "ik_node")
@@ -53,7 +53,7 @@ def test_the_graph_jumps_and_lands(run, tmp_path):
     jumps = bag["jumps"]
     assert len(jumps) == 1 and jumps[0]["landed"], jumps
     assert 1.15 <= jumps[0]["takeoff"] <= 1.25  # plan takeoff 1.2 s
-    assert jumps[0]["com_rise"] > 0.04 and jumps[0]["foot_clearance"] > 0.02, jumps
+    assert jumps[0]["com_rise"] > 0.08 and jumps[0]["foot_clearance"] > 0.08, jumps  # measured 0.092, 0.113 m
     assert not bag["fallen"] and bag["standing_still_at_end"], json.dumps(bag)[:400]
 
 
@@ -63,8 +63,12 @@ def test_in_process_twin_gives_the_same_trace(run, tmp_path):
     assert result.ticks >= 1640
     w = result.windows
     assert w["launch"].com < 1e-10 and w["launch"].joints < 1e-9, w["launch"]
-    assert w["flight"].com < 1e-6 and w["flight"].joints < 1e-4, w["flight"]
-    assert w["landing"].com < 1e-4 and w["landing"].joints < 1e-3, w["landing"]
+    # The flight amplifies the messages' rounding (first 1e-12 at 1.242 s) to 0.027 rad in the
+    # joints by touchdown and 6e-4 m / 0.015 rad after it (measured). It was 8e-6 rad and 6e-7 m
+    # while Eq. (22) steered the feet toward the MPC's leg vector at the tick; its touchdown leg
+    # vector (LandingGains.leg_vector) lands far more often but follows the MPC's plan more closely.
+    assert w["flight"].com < 1e-5 and w["flight"].joints < 0.05, w["flight"]
+    assert w["landing"].com < 2e-3 and w["landing"].joints < 0.05, w["landing"]
     (g,), (p,) = result.graph, result.in_process
     assert g["landed"] and p["landed"]
     assert abs(g["takeoff"] - p["takeoff"]) < 1e-9 and abs(g["touchdown"] - p["touchdown"]) < 1e-9

@@ -1,9 +1,9 @@
 """In-process jumping loop (library plan → CDM-MPC → CMIK + landing → WBC → MuJoCo), in-place jump.
 
-Asserted is what the loop achieves today with the estimator and sensor noise off: a launch
-with a level torso, a flight detected from measured contact, and a landing: no fall, feet
-back on the ground, torso within 2° of upright and the CoM still at the end. With sensor noise
-on the same jump lands for some seeds and falls for others (README, issue notes).
+Asserted is what the loop achieves with the estimator on and sensor noise off: a launch with
+a level torso, a flight detected from measured contact, and a landing: no fall, feet back on
+the ground, torso within 2° of upright and the CoM still at the end. With sensor noise on the
+same jump landed for seeds 0–7 (README); Case 3 (``test_paper_cases.py``) is the noisy test.
 """
 
 import numpy as np
@@ -17,9 +17,8 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     bag = tmp_path_factory.mktemp("in_place") / "bag"
-    # 0.8 s of standing after the plan (the default rest is 0.3 s): the landing leaves the torso
-    # pitched ≈ 9° (the held acceleration feedforward, momentum_ik/README) and it comes back
-    # upright over ≈ 0.5 s of standing; "stands still" is judged over the last 0.3 s of that.
+    # 0.8 s of standing after the plan (the default rest is 0.3 s); "stands still" is judged over
+    # the last 0.3 s of that.
     return run_jumps(JumpScenario(jumps=("in_place",), rest=0.8), bag=bag), bag
 
 
@@ -30,27 +29,30 @@ def trace(recorded):
 
 def test_the_robot_launches_and_flies(trace):
     jump = trace.jumps[0]
-    assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s; measured 1.184 s
+    assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s; measured 1.208 s
     flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
-    assert flight.sum() * 0.002 >= 0.09  # both feet in the air (measured 0.104 s)
-    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.04  # measured 0.057 m (plan: 0.134 m)
-    assert trace.sole_height.min(axis=1).max() > 0.02  # both feet off the ground (measured 0.026 m)
+    assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.296 s; plan 0.3 s)
+    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.091 m (plan: 0.104 m)
+    assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.114 m)
 
 
 def test_the_launch_keeps_the_torso_level(trace):
     launch = trace.phase == PHASES.index("launch")
     assert launch.sum() > 300
-    assert trace.tilt_deg[launch].max() < 8.0  # measured 6.2°
+    assert trace.tilt_deg[launch].max() < 8.0  # measured 7.4°
     assert np.median(trace.mpc_time) > 0  # one real-time iteration every 10 ms
 
 
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    assert trace.tilt_deg.max() < 15.0  # measured 13.1° (after touchdown)
+    # measured 18.7° (18.5° in flight). It was < 15° (13.1°) while the IK corrected the torso in
+    # flight with k_R = 10; that correction asks for momentum the robot does not have, and the
+    # landings with it failed under noise (momentum_ik.config.CmikConfig.k_R_flight).
+    assert trace.tilt_deg.max() < 22.0
     end = trace.t > trace.t[-1] - 0.3
     assert trace.contact[end].all()  # both feet down for the last 0.3 s
-    assert trace.tilt_deg[end].max() < 2.0  # measured 1.37°
+    assert trace.tilt_deg[end].max() < 2.0  # measured 0.00°
     speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / 0.002
     assert speed.max() < 0.05  # measured < 0.001 m/s
 
@@ -96,10 +98,10 @@ def test_same_scenario_same_trace():
 
 def test_case1_sweep_smoke(tmp_path):
     """The Monte Carlo command end to end on one draw (the full sweep is ./kuavo case1-sweep)."""
-    from kuavo_bringup.case1 import draw, main
+    from kuavo_bringup.case1 import REFERENCE_APEX, draw, main
 
     d = draw(20.0, seed=0)
-    assert d.axis in ("pitch", "roll") and abs(d.sign) == 1.0 and abs(d.onset - 1.237) <= 0.05
+    assert d.axis in ("pitch", "roll") and abs(d.sign) == 1.0 and abs(d.onset - REFERENCE_APEX) <= 0.05
     assert draw(20.0, seed=0) == d  # the seed fixes the draw
     assert main(["--seeds", "1", "--magnitudes", "20", "--out", str(tmp_path)]) == 0
     import json

@@ -13,8 +13,8 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
    (``in-process/bag``) and compared tick by tick (``comparison.json``);
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
-   (``review.png``, ``review.json``). Default: ``jump``, the in-place jump that lands
-   today; ``--paper`` adds Cases 3, 2 and 1 of the paper.
+   (``review.png``, ``review.json``). Default: ``case3``, the paper's three in-place jumps
+   with sensor noise on; ``--paper`` adds Cases 2 and 1 (which do not land yet).
 
 Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
 robot ends standing in 1 and 2 and every jump of 3 and 4 landed.
@@ -76,7 +76,7 @@ def run_drop(out: Path, duration: float = 4.0, drop_height: float = 0.05, render
     standing = bool(trace.contact[last].all() and trace.base_height[-1] > 0.5)
     summary = {
         "scenario": "drop_and_hold",
-        "controller": "joint-PD hold (fallback; the CDM-MPC loop is not built yet)",
+        "controller": "joint-PD hold (the safe-mode fallback, not the jumping controller)",
         "total_mass_kg": kuavo.total_mass,
         "dof": kuavo.pin_model.nv,
         "drop_height_m": drop_height,
@@ -279,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="kuavo demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs"), help="parent folder of the run folder")
     parser.add_argument(
-        "--scenarios", nargs="*", default=["jump"], choices=available(), help="jumping scenarios (default: jump)"
+        "--scenarios", nargs="*", default=["case3"], choices=available(), help="jumping scenarios (default: case3)"
     )
     parser.add_argument("--paper", action="store_true", help=f"also run the paper's {', '.join(PAPER_CASES)}")
     parser.add_argument("--drop-duration", type=float, default=4.0, help="simulated seconds of the drop part")

@@ -57,7 +57,7 @@ class JumpScenario:
     ground_truth_state: feed the controllers MuJoCo's state instead of the estimator's
         (a debugging aid; off in every scenario of the paper).
     duration: stop after this sim time [s] (None: when the last plan and its rest are over).
-    wbc_overrides, cmik_overrides: fields of WbcConfig / CmikConfig to change.
+    wbc_overrides, cmik_overrides, landing_overrides: fields of WbcConfig / CmikConfig / LandingGains to change.
     force_feedforward: phases in which the WBC tracks the MPC's contact forces (``w_force_plan``).
     momentum_task: phases in which the WBC tracks the plan's angular momentum (``w_angular_momentum``).
     """
@@ -75,6 +75,7 @@ class JumpScenario:
     duration: float | None = None
     wbc_overrides: dict = field(default_factory=dict)
     cmik_overrides: dict = field(default_factory=dict)
+    landing_overrides: dict = field(default_factory=dict)
     force_feedforward: tuple[str, ...] = ("launch", "landing")
     momentum_task: tuple[str, ...] = ("launch", "landing")
 
@@ -130,7 +131,9 @@ def run_jumps(
     mpc_every = round(config.dt / dt)
     mpc = FastMpc(config, kuavo)
     adapter = StateAdapter(kuavo)
-    ik = CentroidalIkController(kuavo, _config("CmikConfig", s.cmik_overrides))
+    ik = CentroidalIkController(
+        kuavo, _config("CmikConfig", s.cmik_overrides), _config("LandingGains", s.landing_overrides)
+    )
     wbc = WholeBodyController(kuavo, _config("WbcConfig", s.wbc_overrides))
 
     frame = sim.sense()

@@ -1,0 +1,53 @@
+"""The paper's cases (Sec. IV) end to end in the in-process loop, from ``scenarios/*.yaml``.
+
+"Landed" (:class:`~kuavo_bringup.jump_loop.JumpRecord`): touched down and not fallen before
+the next jump starts (the run's fall detection: torso tilt over 60°, base below 0.30 m).
+The tests add what the issue asks of a landing: feet back on the ground, the torso within
+a stated tilt, and the robot standing still afterwards.
+
+Case 3 passes. Cases 1 and 2 do not yet: they are strict ``xfail`` tests of the paper's
+claim, so the day they pass the suite says so (README, "The paper's cases").
+"""
+
+import numpy as np
+import pytest
+
+from kuavo_bringup.jump_loop import run_jumps
+from kuavo_bringup.scenarios import load_scenario
+
+pytestmark = pytest.mark.slow
+
+
+def standing_still(trace, window: float = 0.3) -> bool:
+    end = trace.t > trace.t[-1] - window
+    speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / np.diff(trace.t[end])[:, None].ravel()
+    return bool(trace.contact[end].all() and speed.max() < 0.05)
+
+
+@pytest.fixture(scope="module")
+def case3():
+    return run_jumps(load_scenario("case3").scenario)
+
+
+def test_case3_three_noisy_in_place_jumps_all_land(case3):
+    """Fig. 8: three consecutive in-place jumps with sensor noise on (seed 0)."""
+    assert len(case3.jumps) == 3 and not case3.fallen
+    for jump in case3.jumps:
+        assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
+        assert jump.com_apex - jump.com_height_before > 0.07  # CoM rise, measured 0.093–0.105 m (plan 0.104 m)
+        assert jump.foot_clearance > 0.05  # measured 0.09–0.12 m
+        assert abs(jump.distance) < 0.05  # in place
+    assert case3.tilt_deg.max() < 35.0  # measured 21–24° over seeds 0–3
+    assert standing_still(case3)
+
+
+@pytest.mark.xfail(strict=True, reason="Case 1 at 20 N·m falls in this scenario (Monte Carlo: 81 % CDM, 81 % SRBM)")
+def test_case1_cdm_lands_the_apex_torque():
+    trace = run_jumps(load_scenario("case1").scenario)
+    assert trace.jumps[0].landed and not trace.fallen and standing_still(trace)
+
+
+@pytest.mark.xfail(strict=True, reason="Case 2: the fourth forward jump, the first at 1.0 m/s, falls (README, 'The paper's cases')")
+def test_case2_ten_forward_jumps_without_a_fall():
+    trace = run_jumps(load_scenario("case2").scenario)
+    assert len(trace.jumps) == 10 and all(j.landed for j in trace.jumps) and not trace.fallen
