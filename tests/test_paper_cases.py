@@ -47,7 +47,9 @@ def test_case1_cdm_lands_the_apex_torque():
     assert trace.jumps[0].landed and not trace.fallen and standing_still(trace)
 
 
-@pytest.mark.xfail(strict=True, reason="Case 2: the fourth forward jump, the first at 1.0 m/s, falls (README, 'The paper's cases')")
+@pytest.mark.xfail(
+    strict=True, reason="Case 2: the fourth forward jump, the first at 1.0 m/s, falls (README, 'The paper's cases')"
+)
 def test_case2_ten_forward_jumps_without_a_fall():
     trace = run_jumps(load_scenario("case2").scenario)
     assert len(trace.jumps) == 10 and all(j.landed for j in trace.jumps) and not trace.fallen
