@@ -27,7 +27,7 @@ def test_demo_program(tmp_path):
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "STANDING after the push" in result.stdout and "case3: 3/3 jumps landed" in result.stdout
-    assert "jump graph: LANDED" in result.stdout
+    assert "jump graph: 3/3 jumps landed, LANDED" in result.stdout
     (run,) = tmp_path.glob("*-demo")
     assert {"summary.json", "drop.png"} <= {p.name for p in (run / "drop").iterdir()}
     assert (run / "stand-graph" / "bag" / "metadata.yaml").is_file()

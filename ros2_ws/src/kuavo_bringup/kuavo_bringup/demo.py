@@ -7,8 +7,8 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 2. ``stand-graph/`` (the node graph, each node its own process, lockstep): sim,
    estimator, ik_node, wbc_node and recorder stand 3 s through a 50 N push; the bag
    is reviewed;
-3. ``jump-graph/`` (the jumping node graph, 8 processes, lockstep): an in-place jump
-   commanded on /cmd_jump through planner_node → supervisor_node → mpc_node → ik_node →
+3. ``jump-graph/`` (the jumping node graph, 8 processes, lockstep): Case 3, three in-place
+   jumps with sensor noise on, commanded on /cmd_jump through planner_node → supervisor_node → mpc_node → ik_node →
    wbc_node → sim_node; the bag is reviewed, and the same plan is run in-process
    (``in-process/bag``) and compared tick by tick (``comparison.json``);
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
@@ -141,17 +141,19 @@ def run_graph_part(out: Path, duration: float = 3.0) -> dict:
 
 
 def run_jump_graph_part(out: Path) -> dict:
-    """Part 3: one commanded in-place jump through the jumping node graph, reviewed and compared in-process."""
+    """Part 3: Case 3 (three in-place jumps, noise on) through the jumping node graph, reviewed and
+    compared in-process."""
     from kuavo_bringup.graph_compare import run_in_process_twin
     from kuavo_bringup.jump_loop import JumpScenario
     from kuavo_bringup.review import review
     from kuavo_bringup.ros_scenarios import JumpGraphScenario, run_jump_graph
 
-    scenario = JumpGraphScenario()
+    scenario = JumpGraphScenario(velocities=(0.0, 0.0, 0.0), noise=True)
+    n = len(scenario.velocities)
     print(
-        "[demo] jumping node graph: sim + estimator + planner + supervisor + mpc + ik + wbc + recorder, lockstep "
-        f"500 Hz; /cmd_jump v_x = {scenario.velocities[0]} m/s, the jump starts at t = {scenario.start} s "
-        f"({scenario.duration:.1f} s of sim time; the planner re-solves the jump first, ≈ 10 s)"
+        "[demo] jumping node graph, Case 3: sim + estimator + planner + supervisor + mpc + ik + wbc + recorder, "
+        f"lockstep 500 Hz, sensor noise on; {n} × /cmd_jump v_x = 0 m/s, the first jump starts at "
+        f"t = {scenario.start} s ({scenario.duration:.1f} s of sim time; the planner re-solves each jump, ≈ 10 s)"
     )
     r = run_jump_graph(scenario, out)
     s = r.sim_summary
@@ -161,17 +163,18 @@ def run_jump_graph_part(out: Path) -> dict:
         f"command timeouts {s.get('timeouts')}, fallen: {s.get('fall_reason') or 'no'}"
     )
     reviewed = review(r.bag, quiet=True)[str(r.bag)]
-    comparison = run_in_process_twin(r.bag, out / "in-process" / "bag", JumpScenario(rest=scenario.rest))
+    twin = JumpScenario(rest=scenario.rest, noise=scenario.noise, seed=scenario.seed)
+    comparison = run_in_process_twin(r.bag, out / "in-process" / "bag", twin)
     (out / "comparison.json").write_text(json.dumps(comparison.to_dict(), indent=2) + "\n")
     errors = ", ".join(f"{k} {w.com:.1e} m" for k, w in comparison.windows.items())
     print(f"[demo] graph vs in-process, largest CoM difference per phase: {errors}")
     landed = sum(j["landed"] for j in reviewed["jumps"])
-    ok = processes_ok and not s.get("fallen", True) and landed == 1 and reviewed["standing_still_at_end"]
-    print(f"[demo] jump graph: {'LANDED' if ok else 'FAILED'}; review: {out / 'review.png'}")
+    ok = processes_ok and not s.get("fallen", True) and landed == n and reviewed["standing_still_at_end"]
+    print(f"[demo] jump graph: {landed}/{n} jumps landed, {'LANDED' if ok else 'FAILED'}; review: {out / 'review.png'}")
     return {
         "scenario": "jump-graph",
         "ok": ok,
-        "planned": 1,
+        "planned": n,
         "landed": int(landed),
         "fall": s.get("fall_reason", ""),
         "wall_s": r.wall_time,
