@@ -41,7 +41,7 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
     assert standing_still(case3)
 
 
-@pytest.mark.xfail(strict=True, reason="Case 1 at 20 N·m falls in this scenario (Monte Carlo: 81 % CDM, 81 % SRBM)")
+@pytest.mark.xfail(strict=True, reason="Case 1 at 20 N·m falls in this scenario (Monte Carlo: 74 % CDM, 74 % SRBM)")
 def test_case1_cdm_lands_the_apex_torque():
     trace = run_jumps(load_scenario("case1").scenario)
     assert trace.jumps[0].landed and not trace.fallen and standing_still(trace)
