@@ -27,7 +27,7 @@ Choices the paper leaves open, written here once:
 * Eq. (21)'s linear block is scaled by the mass, m k_r (r^mpc − r^fk), so k_r = 10 is a
   CoM-velocity gain in 1/s; its angular block (a torso-frame vector) is rotated into the
   world frame, where h lives. In flight (no contact point in stance) the angular augment
-  uses ``k_R_flight`` (default 0): the angular momentum is conserved then, and an augment
+  uses ``k_R_flight`` (default 1): the angular momentum is conserved then, and an augment
   asks for momentum the robot does not have.
 * The foot constraint keeps the 5 independent rows per foot
   (:func:`momentum_ik.kinematics.independent_point_rows`); the 12 heel/toe rows have rank 10.

@@ -113,7 +113,7 @@ class LandingGains:
             CoM-velocity error), or "measured", the feet's own estimated velocity. "measured"
             closes a loop through the WBC's foot tracking: the torso pitched ±5° at 12 Hz in
             flight without noise and the hip yaws swung ±0.3 rad with it. Case 3, seeds 0–3:
-            12/12 jumps land with "planned", 6/12 with "measured".
+            12/12 jumps land with "planned", 6/12 with "measured" (both with k_R_flight 0).
     """
 
     kp_xi: float = 0.1

@@ -178,9 +178,10 @@ class CentroidalIkController:
             if self.landing.gains.leg_vector == "touchdown":
                 rho_mpc = s.p_W_com - plan.touchdown_legs(t)
                 rho_dot_mpc = np.tile(s.v_W_com, (4, 1))
-            v_W_contacts_est = (m.J_W_contacts @ v).reshape(4, 3)
             if self.landing.gains.foot_rate == "planned":
                 v_W_contacts_est = rho_dot_mpc
+            else:
+                v_W_contacts_est = (m.J_W_contacts @ v).reshape(4, 3)
             landing = self.landing.targets(
                 p_W_com_est=m.p_W_com,
                 v_W_com_est=H[:3] / m.mass,
