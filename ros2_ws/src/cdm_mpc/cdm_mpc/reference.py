@@ -4,10 +4,10 @@ ROS-free. :class:`PlanReference` resamples a plan once at the MPC's Δt = 10 ms 
 planner's knots are 50 ms apart): r, ṙ, h and ρ linearly; a sample is in stance when
 both knots of the planner's interval it falls in are (the planner's force at knot k acts
 over [t_k, t_{k+1}), and the interval after the last stance knot is the start of the
-ballistic phase: its force is the small remainder IPOPT leaves at takeoff, 15 N in the
-in-place jump). Counting that interval as stance kept the feet on the ground for 50 ms
-after the planned liftoff, the CoM kept rising over them and the knees went through
-straight onto their +10° stop at ≈ 50 rad/s. Before the plan starts and after it ends the reference
+ballistic phase; the planner keeps the takeoff knot's force at zero for the same reason,
+:meth:`cdm_planner.jumps.JumpSpec.pushing`). Counting that interval as stance kept the
+feet on the ground for 50 ms after the planned liftoff, the CoM kept rising over them and
+the knees went through straight onto their +10° stop at ≈ 50 rad/s. Before the plan starts and after it ends the reference
 holds its first / last knot (standing).
 
 The plan has no L, so the reference integrates it with the MPC's own inertia model

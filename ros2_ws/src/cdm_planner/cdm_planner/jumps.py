@@ -60,6 +60,20 @@ class JumpSpec:
         k = np.arange(self.n_intervals + 1)
         return (k <= self.takeoff_knot) | (k >= self.touchdown_knot)
 
+    def pushing(self) -> np.ndarray:
+        """Knots whose contact force may be non-zero, for k = 0 … N.
+
+        The force of knot k acts over [t_k, t_{k+1}) (ṙ_{k+1} = ṙ_k + r̈_k Δt), so it needs
+        contact at both ends: the takeoff knot is a stance knot (feet on the ground, the
+        takeoff velocity) whose force is zero, and the last knot (standing) pushes. Letting
+        the takeoff knot push gave a 50 ms push after the takeoff targets: forward_0.5 left
+        at 0.649 m/s instead of 0.5, while the MPC's reference (which ends contact at the
+        takeoff knot) could not follow it.
+        """
+        pushing = self.stance()
+        pushing[self.takeoff_knot] = False
+        return pushing
+
 
 IN_PLACE = JumpSpec("in_place", takeoff_velocity_x=0.0, apex_rise=0.10, flight_duration=0.3)
 FORWARD = tuple(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5, 2.0))

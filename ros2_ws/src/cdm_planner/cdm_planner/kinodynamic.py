@@ -14,7 +14,8 @@ Constraints:
   ground (ρ_z = 0); a swing point moves at most D per knot;
 * (5e) ‖r − ρ^i‖ ≥ ξ_min = 0.4 m;
 * (6a) ḣ = Σ (ρ^i − r) × f^i; (6b) m r̈ = Σ f^i + m g (the paper's Eq. 6b omits g);
-* (6d) β ≥ 0, β = 0 in flight; (6e) ‖f^i‖ ≤ f_max S^i, f_max = 2000 N;
+* (6d) β ≥ 0, β = 0 in flight and at the takeoff knot (its force would act over the
+  first flight interval, :meth:`JumpSpec.pushing`); (6e) ‖f^i‖ ≤ f_max S^i, f_max = 2000 N;
 * joint position limits (Table I);
 * joint torques within a fraction of Table I's peak torques (the paper's "within the
   hardware capabilities"): |τ_j(q_k, q̇_k, q̈_k, f_k)| ≤ c τ_max,j with τ from the
@@ -32,7 +33,8 @@ Constraints:
   the apex rise (r_z − r_z,0) + ṙ_z² / 2g.
 
 Cost (7), with weights (the paper gives none; they make the terms comparable):
-Σ_k w_f Σ_i ‖f^i‖² + w_a ‖r̈‖² + w_h ‖ḣ‖² + w_v ‖q̇‖² + w_q ‖q − q*‖².
+Σ_k w_f Σ_i ‖f^i‖² + w_a ‖r̈‖² + w_h ‖ḣ‖² + w_v ‖q̇‖² + w_q ‖q_j − q_j*‖² + w_R ‖quat_xyz − quat*_xyz‖²
+(the posture term split into joints q_j and torso orientation; the base position is free).
 """
 
 from __future__ import annotations
@@ -50,6 +52,10 @@ from kuavo_description.model import KuavoModel, load_kuavo
 
 GRAVITY = 9.81
 
+NLP_REVISION = 2
+"""Bumped when the NLP's constraints change what a solution is (the library's fingerprint
+includes it). 2: no contact force at the takeoff knot (:meth:`JumpSpec.pushing`)."""
+
 
 @dataclass(frozen=True)
 class PlannerConfig:
@@ -61,7 +67,13 @@ class PlannerConfig:
         swing_step: D of Eq. (5d), largest move of a swing point per knot [m].
         friction: μ of the pyramids.
         torque_fraction: c of the torque limits, |τ| ≤ c τ_max (margin for the controllers' feedback).
-        w_force, w_acc, w_hdot, w_qdot, w_posture: cost weights of Eq. (7).
+        w_force, w_acc, w_hdot, w_qdot, w_posture: cost weights of Eq. (7); w_posture on the joints.
+        w_orientation: weight of the torso-orientation part of Eq. (7)'s ‖q − q*‖² (q* is
+            level), on the quaternion's vector part (≈ ½ θ). Without it tilting the whole
+            robot was free while bending a joint cost, and the plans leaned the torso into the
+            launch: 19° (in place), 49° (forward_1.0), 85° (forward_1.5), then swung it back
+            in flight, a motion the IK and WBC (which keep the torso near level) did not
+            follow. 1000 keeps it within 6° in place and 12° at 1.0 m/s, peaking at takeoff.
         w_force_rate: weight of Σ_k ‖f_k − f_{k−1}‖² [1/N²] (0: off).
         max_vertical_acceleration: bound on the CoM's upward acceleration r̈_z [m/s²] (inf: off).
             Without it IPOPT puts the whole launch into one 50 ms knot (3.4 m g with straight
@@ -93,6 +105,7 @@ class PlannerConfig:
     w_hdot: float = 1e-2
     w_qdot: float = 1e-1
     w_posture: float = 1.0
+    w_orientation: float = 1000.0
     w_force_rate: float = 0.0
     max_vertical_acceleration: float = 12.0
     position_integration: str = "trapezoidal"
@@ -191,7 +204,7 @@ class KinodynamicPlanner:
     def _build(self, spec: JumpSpec) -> _Problem:
         c, kuavo, sym = self.config, self.kuavo, self.sym
         N, dt = spec.n_intervals, spec.dt
-        S = spec.stance()
+        S, pushing = spec.stance(), spec.pushing()
         nq, nv = kuavo.pin_model.nq, kuavo.pin_model.nv
         opti = ca.Opti()
         Q = opti.variable(nq, N + 1)
@@ -224,9 +237,10 @@ class KinodynamicPlanner:
             opti.subject_to(self.mass * RDD[:, k] == sum(f) + self.mass * g)  # (6b) with gravity
             if math.isfinite(c.max_vertical_acceleration):
                 opti.subject_to(RDD[2, k] <= c.max_vertical_acceleration)
-            opti.subject_to(opti.bounded(0.0, B[:, k], c.f_max / weight if S[k] else 0.0))  # (6d), flight: f = 0
+            # (6d); flight and the takeoff knot: f = 0 (JumpSpec.pushing).
+            opti.subject_to(opti.bounded(0.0, B[:, k], c.f_max / weight if pushing[k] else 0.0))
             for i in range(4):
-                if S[k]:
+                if pushing[k]:
                     opti.subject_to(ca.sumsqr(f[i]) <= c.f_max**2)  # (6e)
                 if S[k] and (k == 0 or not S[k - 1]):
                     # On the ground at the start of each stance phase; (5d) keeps it there
@@ -246,6 +260,7 @@ class KinodynamicPlanner:
             cost += c.w_force * sum(ca.sumsqr(fi) for fi in f) + c.w_acc * ca.sumsqr(RDD[:, k])
             cost += c.w_hdot * ca.sumsqr(HD[:, k]) + c.w_qdot * ca.sumsqr(v)
             cost += c.w_posture * ca.sumsqr(q[joints] - q_star[joints])
+            cost += c.w_orientation * ca.sumsqr(q[3:6] - q_star[3:6])  # quaternion vector part ≈ ½ θ
             if k > 0 and c.w_force_rate > 0.0:
                 cost += c.w_force_rate * weight**2 * ca.sumsqr(B[:, k] - B[:, k - 1])
             if k == N:
@@ -380,11 +395,11 @@ class KinodynamicPlanner:
         q_star = self.kuavo.q_nominal
         com = np.asarray(self.sym.com(q_star)).ravel()
         rho = np.asarray(self.sym.frame_positions(q_star))
-        S = spec.stance()
+        pushing = spec.pushing()
         per_edge = 1.0 / 4 / 4 / self.edges[2, 0]  # weight units
         opti.set_initial(Q, np.tile(q_star, (N + 1, 1)).T)
         opti.set_initial(R_, np.tile(com, (N + 1, 1)).T)
         opti.set_initial(RHO, np.tile(rho.ravel(), (N + 1, 1)).T)
-        opti.set_initial(B, np.outer(np.full(16, per_edge), S.astype(float)))
+        opti.set_initial(B, np.outer(np.full(16, per_edge), pushing.astype(float)))
         for var in (V, RD, RDD, H, HD):
             opti.set_initial(var, 0.0)

@@ -32,7 +32,7 @@ import yaml
 
 from cdm_planner.joint_torques import inverse_dynamics_torques
 from cdm_planner.jumps import LIBRARY, JumpSpec
-from cdm_planner.kinodynamic import GRAVITY, KinodynamicPlanner, PlannerConfig, Trajectory
+from cdm_planner.kinodynamic import GRAVITY, NLP_REVISION, KinodynamicPlanner, PlannerConfig, Trajectory
 from cdm_planner.verification import verify
 from kuavo_description.model import urdf_path
 
@@ -72,10 +72,11 @@ ITERATION_CAPS = ("max_iter", "warm_max_iter")
 
 
 def fingerprint(config: PlannerConfig) -> str:
-    """SHA-256 over what a stored solution depends on: format version, URDF and planner configuration
-    (without the iteration caps)."""
+    """SHA-256 over what a stored solution depends on: format version, the NLP's revision, URDF and
+    planner configuration (without the iteration caps)."""
     digest = hashlib.sha256()
     digest.update(f"format={FORMAT_VERSION}\n".encode())
+    digest.update(f"nlp={NLP_REVISION}\n".encode())
     digest.update(urdf_path().read_bytes())
     fields = {k: v for k, v in dataclasses.asdict(config).items() if k not in ITERATION_CAPS}
     digest.update(json.dumps(fields, sort_keys=True).encode())

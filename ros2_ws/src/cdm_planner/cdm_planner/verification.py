@@ -32,7 +32,7 @@ class Verification:
         com: max |com(q) − r| with Pinocchio (5b) [m].
         contact_points: max |p_frame(q) − ρ| with Pinocchio (5c) [m].
         stance_slip: max motion of a stance point between stance knots, and its height (5d) [m].
-        flight_force: max |f| in flight [N].
+        flight_force: max |f| where no force may act (flight, the takeoff knot) [N].
         pyramid: max |f − Σ_j β^j v^j| (6c) [N].
         friction: max (|f_x| + |f_y| − μ f_z) (inside the pyramid ≤ 0) [N].
         beta_negative: max (−β) (6d) [N].
@@ -118,7 +118,7 @@ def verify(trajectory: Trajectory, kuavo: KuavoModel, config: PlannerConfig) -> 
         com=float(com),
         contact_points=float(points),
         stance_slip=float(slip),
-        flight_force=float(norms[~S].max(initial=0.0)),
+        flight_force=float(norms[~spec.pushing()].max(initial=0.0)),
         pyramid=float(pyramid),
         friction=float(friction),
         beta_negative=float((-tr.beta).max()),

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from cdm_planner.jumps import LIBRARY
-from cdm_planner.kinodynamic import PlannerConfig
+from cdm_planner.kinodynamic import GRAVITY, PlannerConfig
 from cdm_planner.library import INDEX_FILE, LibraryError, TrajectoryLibrary, source_library_dir
 from cdm_planner.verification import verify
 from kuavo_description.model import load_kuavo
@@ -58,6 +58,27 @@ def test_entry_satisfies_the_constraints_and_meets_its_target(library, kuavo, na
     assert v.takeoff_velocity_error <= 0.02 * max(spec.takeoff_velocity_x, 0.1)
     if spec.apex_rise is not None:
         assert v.apex_rise_error <= 0.02 * spec.apex_rise
+
+
+@pytest.mark.parametrize("name", [s.name for s in LIBRARY])
+def test_the_takeoff_velocity_is_the_ballistic_one(library, name):
+    """The takeoff knot pushes no more: the first flight interval is ballistic, so the targets
+    set at the takeoff knot are what the jump flies with (forward_0.5 used to leave at 0.649 m/s)."""
+    tr = library.trajectory(name)
+    k, dt = tr.spec.takeoff_knot, tr.spec.dt
+    assert np.abs(tr.f[k]).max() <= RESIDUAL
+    np.testing.assert_allclose(tr.rd[k + 1] - tr.rd[k], [0.0, 0.0, -GRAVITY * dt], atol=1e-6)
+
+
+@pytest.mark.parametrize(("name", "bound_deg"), [("in_place", 10.0), ("forward_0.5", 20.0), ("forward_1.0", 20.0)])
+def test_the_torso_stays_near_level(library, name, bound_deg):
+    """Eq. (7)'s posture term on the torso orientation (``w_orientation``): without it the plans
+    leaned the whole robot into the launch (19° in place, 49° at 1.0 m/s), which the IK and WBC
+    do not follow. Measured with it: 8.8°, 10.2°, 17.7°."""
+    tr = library.trajectory(name)
+    x, y = tr.q[:, 3], tr.q[:, 4]
+    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+    assert tilt.max() <= bound_deg
 
 
 def test_index_records_what_the_arrays_show(library, kuavo):

@@ -43,13 +43,13 @@ def test_command_picks_the_jump(online):
 @pytest.mark.slow
 @pytest.mark.parametrize("velocity", [0.25, 0.75, 1.25, 1.75])
 def test_warm_start_from_the_nearest_entry_converges(online, velocity):
-    """Between the fast entries (1.75 m/s) the warm start does not converge within its cap and the
-    cold fallback does (cdm_planner/README.md: trapezoidal integration, `warm_max_iter`)."""
+    """Converges warm, without the cold fallback (cdm_planner/README.md: with the takeoff knot's
+    force at zero and the torso-orientation cost 1.75 m/s converges warm again)."""
     tr = online.plan(velocity)
     s = tr.stats
     print(f"\n{velocity} m/s from {s['library_entry']}: {s['iterations']} iterations, {s['wall_time_s']:.2f} s")
     assert s["status"] == "Solve_Succeeded"
-    assert s["warm_started"] if velocity < 1.5 else "fallback" in s
+    assert s["warm_started"] and "fallback" not in s
     v = verify(tr, online.planner.kuavo, PlannerConfig())
     assert v.takeoff_velocity_error <= 0.02 * velocity
     assert max(v.linear_dynamics, v.angular_dynamics, v.configuration, v.momentum, v.com, v.contact_points) <= 1e-6
