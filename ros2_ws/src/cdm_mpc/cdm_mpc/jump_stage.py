@@ -15,10 +15,12 @@ in-process loop and ``mpc_node`` (supervised), so both solve the same problems:
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from cdm_mpc.fast_solver import FastMpc
-from cdm_mpc.problem import MpcInputError, MpcReference, MpcSolution
+from cdm_mpc.problem import MpcInputError, MpcReference, MpcSolution, MpcState
 from cdm_mpc.reference import LandingReference, PlanReference
 from cdm_planner.kinodynamic import Trajectory
 from cdm_planner.online import place_in_world
@@ -35,6 +37,24 @@ def anchored(plan: Trajectory, rho_W: np.ndarray) -> Trajectory:
     """
     offset = np.asarray(rho_W, dtype=float)[:, 0:2].mean(axis=0) - plan.rho[0, :, 0:2].mean(axis=0)
     return place_in_world(plan, offset, 0.0)
+
+
+def grounded(state: MpcState, contact: np.ndarray) -> MpcState:
+    """``state`` with the points in ``contact`` (4,) put on the ground (ρ_z = 0).
+
+    A point in contact may not move in the MPC ((5d)) and pays w_ground ρ_z² at every knot,
+    so a measured height would be held over the whole horizon. At a forward_1.0 touchdown
+    the toes touched first with the heels 3.4 cm up (foot pitched): that penalty was 23 000
+    of the cost's 24 700 (IPOPT and the fast solver agree on the optimum). Grounded, the
+    cost is 1 400; the landing still fails there, for another reason (the feet land behind
+    the CoM), and the outcomes of Cases 1–3 did not change.
+    """
+    contact = np.asarray(contact, dtype=bool)
+    if not contact.any():
+        return state
+    rho = np.array(state.rho, dtype=float)
+    rho[contact, 2] = 0.0
+    return dataclasses.replace(state, rho=rho)
 
 
 class JumpMpc:
@@ -71,7 +91,7 @@ class JumpMpc:
         """The solve of :meth:`solve` on a window :meth:`window` returned for this tick."""
         warm = self.previous is not None
         solution = self.mpc.solve(
-            state,
+            grounded(state, window.contact[0]),
             window,
             initial=self.previous.shifted() if warm else None,
             max_iterations=self.iterations if warm else self.cold_iterations,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cdm_mpc.fast_solver import FastMpc
-from cdm_mpc.jump_stage import JumpMpc, plan_channels
+from cdm_mpc.jump_stage import JumpMpc, grounded, plan_channels
 from cdm_mpc.problem import MpcConfig, MpcInputError, MpcState
 from cdm_mpc.reference import LandingReference, PlanReference
 from cdm_planner.library import TrajectoryLibrary
@@ -65,6 +65,27 @@ def test_touchdown_switches_to_standing_up_where_the_robot_landed(setup):
     # the landing reference is fixed at the touchdown tick: a later tick shifts along it
     later = stage.window(1.4, landed, phase("landing"), plan)
     np.testing.assert_allclose(later.r[0], first.r[10], atol=1e-12)
+
+
+def test_points_in_contact_start_on_the_ground(setup):
+    """A heel still 3.4 cm up as the toes touch down is solved as if on the ground: the MPC may
+    not move a point in contact, and its ground penalty would otherwise hold the height over
+    the whole horizon."""
+    config, mpc, plan = setup
+    reference = PlanReference(plan, 0.5, config, mpc.dynamics.inertia)
+    state = state_at(reference.window(2.0))
+    heels_up = state.rho.copy()
+    heels_up[[0, 2], 2] = 0.034  # kuavo.contact_frames: l_heel, l_toe, r_heel, r_toe
+    raised = MpcState(r=state.r, rd=state.rd, h=state.h, L=state.L, rho=heels_up)
+    contact = np.array([True, True, False, True])
+    put = grounded(raised, contact)
+    assert put.rho[0, 2] == 0.0 and put.rho[2, 2] == 0.034  # r_heel is not in contact: unchanged
+    np.testing.assert_array_equal(put.rho[:, 0:2], heels_up[:, 0:2])
+    assert raised.rho[0, 2] == 0.034  # the input is not modified
+    assert grounded(raised, np.zeros(4, dtype=bool)) is raised
+    on_ground, _ = JumpMpc(mpc).solve(2.1, state, phase("landing"), plan)
+    lifted, _ = JumpMpc(mpc).solve(2.1, raised, phase("landing"), plan)
+    np.testing.assert_allclose(lifted.u, on_ground.u, atol=1e-9)
 
 
 def test_a_new_jump_solves_cold_and_later_ticks_warm(setup):
