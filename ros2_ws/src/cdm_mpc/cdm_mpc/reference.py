@@ -7,8 +7,8 @@ over [t_k, t_{k+1}), and the interval after the last stance knot is the start of
 ballistic phase; the planner keeps the takeoff knot's force at zero for the same reason,
 :meth:`cdm_planner.jumps.JumpSpec.pushing`). Counting that interval as stance kept the
 feet on the ground for 50 ms after the planned liftoff, the CoM kept rising over them and
-the knees went through straight onto their +10° stop at ≈ 50 rad/s. Before the plan starts and after it ends the reference
-holds its first / last knot (standing).
+the knees went through straight onto their +10° stop at ≈ 50 rad/s. Before the plan starts
+and after it ends the reference holds its first / last knot (standing).
 
 The plan has no L, so the reference integrates it with the MPC's own inertia model
 along the plan, L_ref(t) = ∫ ^ω̄I_h(ξ_plan)⁻¹ h_plan dt from L = 0 at the plan's start
