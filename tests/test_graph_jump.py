@@ -53,7 +53,7 @@ def test_the_graph_jumps_and_lands(run, tmp_path):
     jumps = bag["jumps"]
     assert len(jumps) == 1 and jumps[0]["landed"], jumps
     assert 1.15 <= jumps[0]["takeoff"] <= 1.25  # plan takeoff 1.2 s
-    assert jumps[0]["com_rise"] > 0.08 and jumps[0]["foot_clearance"] > 0.08, jumps  # measured 0.092, 0.113 m
+    assert jumps[0]["com_rise"] > 0.08 and jumps[0]["foot_clearance"] > 0.08, jumps  # in-process twin: 0.091, 0.120 m
     assert not bag["fallen"] and bag["standing_still_at_end"], json.dumps(bag)[:400]
 
 
@@ -63,8 +63,9 @@ def test_in_process_twin_gives_the_same_trace(run, tmp_path):
     assert result.ticks >= 1640
     w = result.windows
     assert w["launch"].com < 1e-10 and w["launch"].joints < 1e-9, w["launch"]
-    # The flight amplifies the messages' rounding (first 1e-12 at 1.242 s) to 0.027 rad in the
-    # joints by touchdown and 6e-4 m / 0.015 rad after it (measured). It was 8e-6 rad and 6e-7 m
+    # The flight amplifies the messages' rounding (first 1e-12 at 1.242 s) to 0.022 rad in the
+    # joints by touchdown and 2e-4 m / 0.018 rad after it (measured; 0.027 rad, 6e-4 m / 0.015 rad
+    # with the previous round's plans). It was 8e-6 rad and 6e-7 m
     # while Eq. (22) steered the feet toward the MPC's leg vector at the tick; its touchdown leg
     # vector (LandingGains.leg_vector) lands far more often but follows the MPC's plan more closely.
     assert w["flight"].com < 1e-5 and w["flight"].joints < 0.05, w["flight"]

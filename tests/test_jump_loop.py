@@ -31,25 +31,26 @@ def test_the_robot_launches_and_flies(trace):
     jump = trace.jumps[0]
     assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s; measured 1.208 s
     flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
-    assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.296 s; plan 0.3 s)
-    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.091 m (plan: 0.104 m)
-    assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.114 m)
+    assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.300 s; plan 0.3 s)
+    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.091 m (plan: 0.101 m)
+    assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.120 m)
 
 
 def test_the_launch_keeps_the_torso_level(trace):
     launch = trace.phase == PHASES.index("launch")
     assert launch.sum() > 300
-    assert trace.tilt_deg[launch].max() < 8.0  # measured 7.4°
+    assert trace.tilt_deg[launch].max() < 6.0  # measured 4.8° (7.4° while the plan leaned the torso 19°)
     assert np.median(trace.mpc_time) > 0  # one real-time iteration every 10 ms
 
 
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    # measured 18.7° (18.5° in flight). It was < 15° (13.1°) while the IK corrected the torso in
-    # flight with k_R = 10; that correction asks for momentum the robot does not have, and the
-    # landings with it failed under noise (momentum_ik.config.CmikConfig.k_R_flight).
-    assert trace.tilt_deg.max() < 22.0
+    # measured 16.3° (16.2° in flight; 18.7° while the plan leaned the torso 19°). It was < 15°
+    # (13.1°) while the IK corrected the torso in flight with k_R = 10; that correction asks for
+    # momentum the robot does not have, and the landings with it failed under noise
+    # (momentum_ik.config.CmikConfig.k_R_flight).
+    assert trace.tilt_deg.max() < 18.0
     end = trace.t > trace.t[-1] - 0.3
     assert trace.contact[end].all()  # both feet down for the last 0.3 s
     assert trace.tilt_deg[end].max() < 2.0  # measured 0.00°

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-REFERENCE_APEX = 1.342
-"""Sim time of the CoM apex of the undisturbed in-place jump [s] (takeoff 1.208 s, touchdown 1.51 s)."""
+REFERENCE_APEX = 1.344
+"""Sim time of the CoM apex of the undisturbed in-place jump [s] (takeoff 1.208 s, touchdown 1.514 s)."""
 
 
 @dataclass(frozen=True)

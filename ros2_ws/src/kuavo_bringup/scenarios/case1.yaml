@@ -1,5 +1,5 @@
 # Paper Sec. IV, Case 1 (Fig. 5): in-place jump, 20 N·m pitch torque on the torso for 0.1 s
-# at the apex (1.342 s: the undisturbed jump's CoM apex). Run it with --inertia srbm for the
+# at the apex (1.344 s: the undisturbed jump's CoM apex). Run it with --inertia srbm for the
 # baseline; ./kuavo case1-sweep is the Monte Carlo version.
 description: "Case 1: in-place jump, 20 N·m pitch torque on the torso for 0.1 s at the apex"
 jumps: [in_place]
@@ -9,4 +9,4 @@ inertia_model: cdm
 noise: false
 seed: 0
 disturbances:
-  - {start_time: 1.342, duration: 0.1, torque_W: [0.0, 20.0, 0.0]}
+  - {start_time: 1.344, duration: 0.1, torque_W: [0.0, 20.0, 0.0]}
