@@ -22,9 +22,11 @@ Constraints:
   symbolic inverse dynamics (RNEA with the contact forces) and q̈_k = (q̇_{k+1} − q̇_k)/Δt
   (q̈_N = 0); :mod:`cdm_planner.joint_torques` recomputes them with Pinocchio;
 * integration (our choice, the paper does not say): ṙ_{k+1} = ṙ_k + r̈_k Δt and
-  h_{k+1} = h_k + ḣ_k Δt (explicit Euler), q_{k+1} = q_k ⊕ q̇_k Δt: base position
-  p += R_k v_B Δt, orientation quat_{k+1} = normalise(quat_k ⊗ [½ ω_B Δt, 1]) (a
-  first-order exponential map that keeps the quaternion unit), joints += q̇ Δt.
+  h_{k+1} = h_k + ḣ_k Δt (explicit Euler); the configuration with the mean of the two knots'
+  rates (``position_integration`` "trapezoidal", the default; "euler" uses q̇_k alone):
+  base position p += ½(R_k v_k + R_{k+1} v_{k+1}) Δt, orientation quat_{k+1} =
+  normalise(quat_k ⊗ [½ ω̄ Δt, 1]) with ω̄ = ½(ω_k + ω_{k+1}) (a first-order exponential map
+  that keeps the quaternion unit), joints += ½(q̇_k + q̇_{k+1}) Δt.
   r itself is not integrated separately: it is F_r(q) at every knot (5b), and
   m ṙ = A(q) q̇ ties its rate to the joint motion; integrating r a second time from
   ṙ would over-determine q̇ by the O(Δt²) curvature of F_r and stalls IPOPT;
@@ -73,7 +75,8 @@ class PlannerConfig:
             robot was free while bending a joint cost, and the plans leaned the torso into the
             launch: 19° (in place), 49° (forward_1.0), 85° (forward_1.5), then swung it back
             in flight, a motion the IK and WBC (which keep the torso near level) did not
-            follow. 1000 keeps it within 6° in place and 12° at 1.0 m/s, peaking at takeoff.
+            follow. With 1000 the library's largest tilt is 8.8° in place and 17.7° at 1.0 m/s
+            (10, 40, 200 left 65°, 50°, 25° pitch at 1.0 m/s).
         w_force_rate: weight of Σ_k ‖f_k − f_{k−1}‖² [1/N²] (0: off).
         max_vertical_acceleration: bound on the CoM's upward acceleration r̈_z [m/s²] (inf: off).
             Without it IPOPT puts the whole launch into one 50 ms knot (3.4 m g with straight
