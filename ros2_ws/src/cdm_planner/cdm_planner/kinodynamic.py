@@ -154,6 +154,12 @@ def pyramid_edges(mu: float) -> np.ndarray:
     return edges / np.linalg.norm(edges, axis=0)
 
 
+def quat_mul_xyzw(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (x, y, z, w) quaternions, numpy, broadcast over leading axes."""
+    av, aw, bv, bw = a[..., :3], a[..., 3:], b[..., :3], b[..., 3:]
+    return np.concatenate([aw * bv + bw * av + np.cross(av, bv), aw * bw - np.sum(av * bv, -1, keepdims=True)], -1)
+
+
 def _quat_mul(a: ca.SX, b: ca.SX) -> ca.SX:
     """Hamilton product of (x, y, z, w) quaternions."""
     av, aw, bv, bw = a[0:3], a[3], b[0:3], b[3]

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from cdm_planner.jumps import JumpSpec
-from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajectory
+from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajectory, quat_mul_xyzw
 from cdm_planner.library import TrajectoryLibrary
 
 MAX_FORWARD_VELOCITY = 2.0  # [m/s] fastest library entry (Case 2)
@@ -47,11 +47,6 @@ def _yaw_rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _quat_mul_xyzw(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    av, aw, bv, bw = a[..., :3], a[..., 3:], b[..., :3], b[..., 3:]
-    return np.concatenate([aw * bv + bw * av + np.cross(av, bv), aw * bw - np.sum(av * bv, -1, keepdims=True)], -1)
-
-
 def place_in_world(trajectory: Trajectory, p_W_start: np.ndarray, yaw: float) -> Trajectory:
     """The jump started at ground point ``p_W_start`` (x, y) facing ``yaw``: a rotation about z and a shift.
 
@@ -64,7 +59,7 @@ def place_in_world(trajectory: Trajectory, p_W_start: np.ndarray, yaw: float) ->
     q = trajectory.q.copy()
     q[:, 0:3] = q[:, 0:3] @ R.T + shift
     q_yaw = np.array([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
-    q[:, 3:7] = _quat_mul_xyzw(np.broadcast_to(q_yaw, q[:, 3:7].shape), q[:, 3:7])
+    q[:, 3:7] = quat_mul_xyzw(np.broadcast_to(q_yaw, q[:, 3:7].shape), q[:, 3:7])
     return dataclasses.replace(
         trajectory,
         q=q,

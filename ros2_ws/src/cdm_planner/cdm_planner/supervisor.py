@@ -87,9 +87,9 @@ class PhaseState:
 class QueuedJump:
     """A placed plan with its start; ``takeoff`` and ``touchdown`` are the plan's own [s, sim time].
 
-    The plan's ballistic phase starts at its last stance knot (the force there acts over the
-    interval after it and is the remainder IPOPT leaves at takeoff; the MPC's reference counts
-    that interval as flight) and ends at the first stance knot after the flight.
+    The plan's ballistic phase starts at its last stance knot (a knot's force acts over the
+    interval after it, and the planner keeps the takeoff knot's at zero, ``JumpSpec.pushing``)
+    and ends at the first stance knot after the flight.
     """
 
     name: str

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from cdm_planner.joint_torques import inverse_dynamics_torques
-from cdm_planner.kinodynamic import GRAVITY, PlannerConfig, Trajectory, pyramid_edges
+from cdm_planner.kinodynamic import GRAVITY, PlannerConfig, Trajectory, pyramid_edges, quat_mul_xyzw
 from kuavo_description.model import KuavoModel
 
 
@@ -147,9 +147,7 @@ def _configuration_residual(tr: Trajectory, kuavo: KuavoModel, scheme: str, dt: 
         np.abs(q[1:, joints] - q[:-1, joints] - rates * dt).max(),
         np.abs(q[1:, 0:3] - q[:-1, 0:3] - v_W * dt).max(),
     )
-    for k in range(len(q) - 1):
-        a = q[k, 3:7]
-        b = np.r_[0.5 * omega[k] * dt, 1.0]
-        nxt = np.r_[a[3] * b[0:3] + b[3] * a[0:3] + np.cross(a[0:3], b[0:3]), a[3] * b[3] - a[0:3] @ b[0:3]]
-        worst = max(worst, np.abs(q[k + 1, 3:7] - nxt / np.linalg.norm(nxt)).max())
-    return float(worst)
+    step = np.concatenate([0.5 * omega * dt, np.ones((len(omega), 1))], axis=1)
+    nxt = quat_mul_xyzw(q[:-1, 3:7], step)
+    nxt /= np.linalg.norm(nxt, axis=1, keepdims=True)
+    return float(max(worst, np.abs(q[1:, 3:7] - nxt).max()))
