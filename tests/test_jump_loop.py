@@ -109,5 +109,7 @@ def test_case1_sweep_smoke(tmp_path):
 
     result = json.loads((tmp_path / "case1.json").read_text())
     assert {r["model"] for r in result["runs"]} == {"cdm", "srbm"}
-    assert set(result["success_rate"]) == {"cdm", "srbm"}
+    assert set(result["success_rate"]) == set(result["recovered_rate"]) == {"cdm", "srbm"}
+    for run in result["runs"]:  # landed = recovered (no fall, standing still) within the tilt bound
+        assert run["landed"] == (run["recovered"] and run["max_tilt_deg"] < result["landed_tilt_deg"])
     assert (tmp_path / "case1.png").stat().st_size > 1000

@@ -86,27 +86,29 @@ class PlanReference:
 class LandingReference:
     """Stand up where the robot touched down: the MPC's reference after a measured touchdown.
 
-    The CoM rises (or sinks) from its touchdown height to the standing height ``z_stand``
-    over ``rise`` seconds (a smoothstep, with its velocity), above the touchdown point, feet
-    where they landed, zero momentum. The plan's own landing assumes the plan's touchdown
-    height and crouch; a lower or earlier landing tracked along it was driven back up into
-    the air.
+    Over ``rise`` seconds (a smoothstep, with its velocity) the CoM goes from where it was at
+    touchdown to standing: at the height ``z_stand``, over the centre of the four contact
+    points; feet where they landed, zero momentum. The plan's own landing assumes the plan's
+    touchdown height and crouch; a lower or earlier landing tracked along it was driven back
+    up into the air. The CoM is moved over the feet, not held above the touchdown point: after
+    Case 1's draw (pitch +20 N·m at the apex) the robot landed with the CoM 2.5 cm ahead of
+    the feet's centre and moving forward; held there, it crept over its toes and fell 1.8 s
+    after touchdown (CDM; SRBM stood).
     """
 
     def __init__(self, state, t_touchdown: float, z_stand: float, config: MpcConfig, rise: float = 0.6) -> None:
         self.state, self.t0, self.z_stand, self.config, self.rise = state, t_touchdown, z_stand, config, rise
         self.rho = state.rho.copy()
         self.rho[:, 2] = 0.0
+        self.r_stand = np.r_[self.rho[:, 0:2].mean(axis=0), z_stand]
 
     def window(self, t: float) -> MpcReference:
         c = self.config
         n = c.knots + 1
-        s = np.clip((t + np.arange(n) * c.dt - self.t0) / self.rise, 0.0, 1.0)
-        z0 = float(self.state.r[2])
-        r = np.tile(self.state.r, (n, 1))
-        r[:, 2] = z0 + (self.z_stand - z0) * (3 * s**2 - 2 * s**3)
-        rd = np.zeros((n, 3))
-        rd[:, 2] = (self.z_stand - z0) * (6 * s - 6 * s**2) / self.rise
+        s = np.clip((t + np.arange(n) * c.dt - self.t0) / self.rise, 0.0, 1.0)[:, None]
+        step = self.r_stand - self.state.r
+        r = self.state.r + step * (3 * s**2 - 2 * s**3)
+        rd = step * (6 * s - 6 * s**2) / self.rise
         return MpcReference(
             r=r,
             rd=rd,

@@ -33,6 +33,7 @@ from cdm_planner.kinodynamic import Trajectory
 from cdm_planner.library import TrajectoryLibrary
 from cdm_planner.online import place_in_world
 from cdm_planner.supervisor import PHASES, JumpRecord, JumpSupervisor
+from kuavo_bringup import outcome
 from kuavo_bringup.stand_loop import EstimatedState, make_sim
 from kuavo_description.model import KuavoModel, load_kuavo
 from kuavo_sim_bridge.simulation import Disturbance
@@ -41,7 +42,7 @@ from momentum_ik.jump_stage import JumpIk
 from momentum_ik.plan_sampling import MpcPlan
 from momentum_ik.wbc import WbcFailed, WholeBodyController
 
-__all__ = ["PHASES", "JumpRecord", "JumpScenario", "JumpSupervisor", "JumpTrace", "run_jumps"]
+__all__ = ["PHASES", "JumpRecord", "JumpScenario", "JumpSupervisor", "JumpTrace", "run_jumps", "standing_still"]
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,13 @@ class JumpTrace:
     mpc_time: np.ndarray  # per MPC solve [s]
     control_time: np.ndarray  # IK + WBC per tick [s]
     wbc_failures: int
+
+
+def standing_still(trace: JumpTrace) -> bool:
+    """The run ends standing still (:func:`kuavo_bringup.outcome.standing_still`; CoM speed
+    from the ground-truth CoM's differences, both feet's measured contact)."""
+    speed = np.linalg.norm(np.diff(trace.p_W_com, axis=0), axis=1) / np.diff(trace.t)
+    return outcome.standing_still(trace.t[1:], speed, trace.contact[1:])
 
 
 def place_jump(kuavo: KuavoModel, trajectory: Trajectory, q: np.ndarray) -> Trajectory:

@@ -34,16 +34,14 @@ import numpy as np
 import pinocchio as pin
 
 from kuavo_bringup import bag_io
+from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, standing_still
 from kuavo_description.model import KuavoModel, load_kuavo
 from kuavo_description.state_codec import configuration, stamp_ns
 
 CONTACT_FORCE = 5.0  # [N] normal force above which a foot counts as loaded
 MIN_FLIGHT = 0.02  # [s]
-LANDED_TILT = 30.0  # [deg]
 FALL_TILT = 60.0  # [deg] (the sim's fall detection)
 FALL_HEIGHT = 0.35  # [m] base height below which the robot has fallen (the sim's)
-STILL_SPEED = 0.05  # [m/s]
-STILL_WINDOW = 0.3  # [s]
 
 
 @dataclass(frozen=True)
@@ -188,9 +186,7 @@ def detect_jumps(s: RunSeries) -> list[JumpSummary]:
 
 def summarize(s: RunSeries, jumps: list[JumpSummary]) -> dict:
     fallen = bool(((s.tilt_deg > FALL_TILT) | (s.base_height < FALL_HEIGHT)).any())
-    last = s.t >= s.t[-1] - STILL_WINDOW
-    speed = np.linalg.norm(s.v_W_com[last], axis=1)
-    still = bool(speed.max() < STILL_SPEED and s.contact[last].all())
+    still = standing_still(s.t, np.linalg.norm(s.v_W_com, axis=1), s.contact)
     summary = {
         "duration_s": float(s.t[-1] - s.t[0]),
         "jumps": [asdict(j) for j in jumps],

@@ -12,6 +12,7 @@ ik_node:
       k_r: 10.0            # Table II
       k_R: 10.0            # Table II: 1 (see momentum_ik.config.CmikConfig)
       k_R_flight: 1.0      # the same in flight, where the angular momentum is conserved
+      k_R_landing: 1.0     # the same in the landing phase (Table II's value)
     landing:
       kp_xi: 0.1           # Table II
       kd_xi: 0.03

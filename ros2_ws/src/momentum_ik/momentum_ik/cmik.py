@@ -28,7 +28,8 @@ Choices the paper leaves open, written here once:
   CoM-velocity gain in 1/s; its angular block (a torso-frame vector) is rotated into the
   world frame, where h lives. In flight (no contact point in stance) the angular augment
   uses ``k_R_flight`` (default 1): the angular momentum is conserved then, and an augment
-  asks for momentum the robot does not have.
+  asks for momentum the robot does not have. In the landing phase (``landing``, set by the
+  jump stage) it uses ``k_R_landing`` (default 1, Table II).
 * The foot constraint keeps the 5 independent rows per foot
   (:func:`momentum_ik.kinematics.independent_point_rows`); the 12 heel/toe rows have rank 10.
 * ρ^mpc is the MPC's contact points in stance and the landing controller's ρ^des in flight;
@@ -123,6 +124,7 @@ class _CmikBase:
         self.q: np.ndarray | None = None
         self.v = np.zeros(self.model.nv)
         self.in_flight = False  # no contact point in stance: Eq. (21)'s orientation augment uses k_R_flight
+        self.landing = False  # the supervisor's landing phase: it uses k_R_landing
         self.softened = 0  # ticks where Eq. (19)'s foot constraint was softened near a singularity
 
     def reset(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -179,7 +181,7 @@ class SimplifiedCmik(_CmikBase):
         R_fk, R_star = kin.R_WB, target.R_W_torso_nominal
         H = np.empty(6)
         H[:3] = kin.mass * (target.v_W_com + c.k_r * (target.p_W_com - kin.p_W_com))
-        k_R = c.k_R_flight if self.in_flight else c.k_R
+        k_R = c.k_R_flight if self.in_flight else c.k_R_landing if self.landing else c.k_R
         H[3:] = target.h + k_R * (R_fk @ vee_skew(R_fk.T @ R_star - R_star.T @ R_fk))
         return H
 

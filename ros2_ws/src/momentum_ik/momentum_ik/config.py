@@ -56,6 +56,13 @@ class CmikConfig:
             of +45 m/s² heel acceleration, and the heels landed 5 cm behind. Case 3 (3 jumps,
             noise), seeds 0–3, jumps landed: 12/12 with 0 (peak tilt 23–40°), 12/12 with 1
             (21–24°), 4/12 with 3, 3/12 with 10.
+        k_R_landing: the same gain from touchdown until the supervisor's landing phase ends
+            (Table II's value). A torso that lands tilted is then turned upright at the rate the
+            MPC's momentum plan allows, not pulled level by the IK: with 10, Case 1's draw (pitch
+            +20 N·m at the apex) touched down at 34°, the IK's torso reference went from 33° to
+            2° within 90 ms, the hips extended from 81° to −23° and the feet left the ground
+            (a fall). Case 1, 20 draws per magnitude, CDM: 17 / 12 / 2 of 20 land at 20 / 30 /
+            40 N·m with 10, 20 / 14 / 3 with 1.
         w_linear_momentum: W_cm on the linear-momentum rows [1/(kg·m/s)²].
         w_angular_momentum: W_cm on the angular-momentum rows [1/(N·m·s)²].
         w_qdot_base: W_q̇ on the base twist (regularisation).
@@ -75,6 +82,7 @@ class CmikConfig:
     k_r: float = 10.0
     k_R: float = 10.0
     k_R_flight: float = 1.0
+    k_R_landing: float = 1.0
     w_linear_momentum: float = 1.0
     w_angular_momentum: float = 1.0
     w_qdot_base: float = 1e-6

@@ -6,8 +6,9 @@ Per control tick, from the measured state (q, v) and the newest MPC plan:
   contact points come from the plan sampled at t (:mod:`momentum_ik.plan_sampling`);
   the contact points of a foot the plan has in the air come from the landing law, Eq. (22)
   (:mod:`momentum_ik.landing`), with the estimate from the measured state;
-* **hold mode** (no plan yet, or it went stale): hold the CoM and the feet where the robot
-  stood when it entered hold mode, level torso, zero momentum — stance on all points.
+* **hold mode** (no plan yet, or it went stale): hold the feet where the robot stood when it
+  entered hold mode and the CoM at the height it had then, over the centre of the four
+  contact points; level torso, zero momentum — stance on all points.
 
 Then Eq. (19) (or Eq. (18), ``form="instantaneous"``) gives the whole-body reference (q, q̇).
 The nominal torso orientation R* is level with the heading the robot had at start.
@@ -106,9 +107,15 @@ class CentroidalIkController:
         self._v_previous = None
 
     def _hold_target(self) -> CentroidalTarget:
+        """Standing: the CoM over the contact points' centroid, not where it was. A jump's plan
+        ends while the robot may still lean over its toes (Case 1's draw, pitch +20 N·m at the
+        apex: the CoM 1.6 cm behind the toes, 6 cm ahead of the feet's centre, when the plan
+        ended); holding the CoM there toppled it forward."""
         m = self.measured
+        p_W_com = m.p_W_com.copy()
+        p_W_com[:2] = m.p_W_contacts[:, :2].mean(axis=0)
         return CentroidalTarget(
-            p_W_com=m.p_W_com.copy(),
+            p_W_com=p_W_com,
             v_W_com=np.zeros(3),
             h=np.zeros(3),
             p_W_contacts=m.p_W_contacts.copy(),
@@ -124,12 +131,15 @@ class CentroidalIkController:
         plan: MpcPlan | None,
         dt: float,
         stance_override: np.ndarray | None = None,
+        landing: bool = False,
     ) -> IkStep:
         """One tick at time t [s] with measured (q, v); raises the CMIK's errors (nothing changes then).
 
         ``stance_override`` (4 bools), the supervisor's measured-contact decision, replaces the
         plan's schedule: a foot the plan still has on the ground after a measured takeoff gets
         the landing law; a foot down before the plan expects it is held where it is.
+        ``landing``: the supervisor's landing phase (Eq. (21)'s orientation gain is then
+        ``k_R_landing``).
         """
         if not self.initialised:
             self.reset(q)
@@ -144,6 +154,7 @@ class CentroidalIkController:
                 self.hold = self._hold_target()
             target, stance, mode = self.hold, np.ones(4, dtype=bool), "hold"
         self.ik.in_flight = not bool(np.any(stance))
+        self.ik.landing = landing
         ref = self.ik.step(target, dt)
         switched = usable and plan is not self._last_plan and self._last_plan is not None
         if self._v_previous is None or mode != self.mode:

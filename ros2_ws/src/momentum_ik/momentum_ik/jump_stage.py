@@ -9,6 +9,8 @@ reference:
   feet the supervisor has seen down since the touchdown (an early or late touchdown is a
   touchdown; a bounce after it is not a new flight); in launch and stance the plan's
   schedule;
+* in landing, Eq. (21)'s orientation gain is ``k_R_landing`` (the IK does not pull a torso
+  that landed tilted level faster than the MPC's momentum plan turns it);
 * the WBC tracks the MPC's contact forces and the plan's angular momentum only in the
   phases named in ``force_feedforward`` and ``momentum_task``.
 """
@@ -60,7 +62,7 @@ class JumpIk:
             self.controller.resync(q, v)
         self.phase = phase
         override = stance_override(phase, stance_feet)
-        step = self.controller.step(t, q, v, plan, dt, stance_override=override)
+        step = self.controller.step(t, q, v, plan, dt, stance_override=override, landing=phase == "landing")
         stance = step.stance.copy() if override is None else override
         reference = WbcReference(
             step.q,

@@ -101,6 +101,26 @@ def test_feedback_augments_follow_eq_20_and_21(kuavo):
     np.testing.assert_allclose(d, P @ np.tile([0.0, 0.0, 0.02], 4), atol=1e-12)
 
 
+def test_orientation_gain_per_phase(kuavo):
+    """Eq. (21)'s angular augment scales with k_R in stance, k_R_flight in flight, k_R_landing in landing."""
+    ik = SimplifiedCmik(kuavo, CmikConfig(k_R=10.0, k_R_flight=2.0, k_R_landing=0.5))
+    q = kuavo.q_nominal.copy()
+    ik.reset(q)
+    ik.kin.update(q)
+    target = CentroidalTarget(
+        p_W_com=ik.kin.p_W_com.copy(),
+        v_W_com=np.zeros(3),
+        h=np.array([0.0, 0.3, 0.0]),
+        p_W_contacts=ik.kin.p_W_contacts.copy(),
+        v_W_contacts=np.zeros((4, 3)),
+        R_W_torso_nominal=pin.exp3(np.array([0.0, 0.1, 0.0])),
+    )
+    error = 2.0 * np.sin(0.1)
+    for in_flight, landing, gain in ((False, False, 10.0), (True, False, 2.0), (False, True, 0.5), (True, True, 2.0)):
+        ik.in_flight, ik.landing = in_flight, landing
+        np.testing.assert_allclose(ik.momentum_target(target)[3:], [0.0, 0.3 + gain * error, 0.0], atol=1e-12)
+
+
 def test_instantaneous_constraint_jacobian_matches_finite_differences(kuavo):
     ik = InstantaneousCmik(kuavo)
     rng = np.random.default_rng(3)

@@ -41,3 +41,14 @@ def test_resync_at_takeoff_and_touchdown_only_and_targets_by_phase(kuavo):
     assert by_phase["landing"].h_ref is not None and by_phase["launch"].h_ref is None
     assert by_phase["flight"].h_ref is None and by_phase["flight"].f_W is None
     assert all(np.all(np.isfinite(r.q)) and r.a.shape == (kuavo.pin_model.nv,) for r in references)
+
+
+def test_the_landing_phase_selects_the_landing_orientation_gain(kuavo):
+    controller = CentroidalIkController(kuavo)
+    stage = JumpIk(controller)
+    q, v = kuavo.q_nominal.copy(), np.zeros(kuavo.pin_model.nv)
+    seen = []
+    for k, phase in enumerate(["launch", "flight", "landing", "stance"]):
+        stage.step(0.002 * k, q, v, None, 0.002, phase, np.array([True, True]))
+        seen.append(controller.ik.landing)
+    assert seen == [False, False, True, False]

@@ -1,0 +1,21 @@
+"""What a landing must achieve, shared by ``./kuavo review``, the tests and the Case 1 sweep (ROS-free).
+
+The issue's definition: no fall, the torso tilt below a stated bound, the feet back in
+contact, standing still afterwards. The fall itself is the simulator's detection (torso
+tilt over 60°, base below its height bound); these are the other bounds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+LANDED_TILT = 30.0  # [deg] peak torso tilt from takeoff to the next jump (or the end)
+STILL_SPEED = 0.05  # [m/s] CoM speed
+STILL_WINDOW = 0.3  # [s] at the end of the run
+
+
+def standing_still(t: np.ndarray, speed: np.ndarray, contact: np.ndarray) -> bool:
+    """Over the last ``STILL_WINDOW`` of the samples at times ``t`` (n,): the CoM speed (n,)
+    stays below ``STILL_SPEED`` and every foot of ``contact`` (n, feet) is down."""
+    last = np.asarray(t) >= t[-1] - STILL_WINDOW
+    return bool(np.asarray(speed)[last].max() < STILL_SPEED and np.asarray(contact)[last].all())
