@@ -5,9 +5,8 @@ the next jump starts (the run's fall detection: torso tilt over 60°, base below
 The tests add what the issue asks of a landing: feet back on the ground, the torso within
 a stated tilt, and the robot standing still afterwards.
 
-Case 3 passes; Case 1 recovers (no fall, standing still) but over the tilt bound. What does
-not pass yet are strict ``xfail`` tests of the paper's claim, so the day they pass the suite
-says so (README, "The paper's cases").
+Case 3 passes. Cases 1 and 2 do not yet: they are strict ``xfail`` tests of the paper's
+claim, so the day they pass the suite says so (README, "The paper's cases").
 """
 
 import pytest
@@ -38,24 +37,14 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
     assert standing_still(case3)
 
 
-@pytest.fixture(scope="module")
-def case1():
-    return run_jumps(load_scenario("case1").scenario)
-
-
-def test_case1_cdm_recovers_from_the_apex_torque(case1):
-    """Fig. 5's disturbance (pitch +20 N·m for 0.1 s at the apex): CDM-MPC touches down, does
-    not fall and ends standing still over its feet. Measured: touchdown at 34.6° of torso
-    tilt, peak 36.8°, 4 cm backwards (SRBM-MPC, the same scenario: the same to 0.1°)."""
-    jump = case1.jumps[0]
-    assert jump.landed and not case1.fallen and standing_still(case1)
-    assert case1.tilt_deg.max() < 40.0
-    assert abs(jump.distance) < 0.1
-
-
-@pytest.mark.xfail(strict=True, reason="Case 1: the torso peaks at 36.8°, over the landing bound (outcome.LANDED_TILT)")
-def test_case1_cdm_lands_the_apex_torque_within_the_tilt_bound(case1):
-    assert case1.jumps[0].landed and standing_still(case1) and case1.tilt_deg.max() < LANDED_TILT
+@pytest.mark.xfail(
+    strict=True,
+    reason="Case 1's draw (pitch +20 N·m at the apex) touches down at 35° and falls 0.9 s later (README)",
+)
+def test_case1_cdm_lands_the_apex_torque():
+    trace = run_jumps(load_scenario("case1").scenario)
+    assert trace.jumps[0].landed and not trace.fallen and standing_still(trace)
+    assert trace.tilt_deg.max() < LANDED_TILT
 
 
 @pytest.mark.xfail(

@@ -7,8 +7,9 @@ Per control tick, from the measured state (q, v) and the newest MPC plan:
   the contact points of a foot the plan has in the air come from the landing law, Eq. (22)
   (:mod:`momentum_ik.landing`), with the estimate from the measured state;
 * **hold mode** (no plan yet, or it went stale): hold the feet where the robot stood when it
-  entered hold mode and the CoM at the height it had then, over the centre of the four
-  contact points; level torso, zero momentum — stance on all points.
+  entered hold mode and the CoM where it was at start-up, or, after a plan, at the height it
+  had then over the centre of the four contact points; level torso, zero momentum — stance
+  on all points.
 
 Then Eq. (19) (or Eq. (18), ``form="instantaneous"``) gives the whole-body reference (q, q̇).
 The nominal torso orientation R* is level with the heading the robot had at start.
@@ -95,7 +96,7 @@ class CentroidalIkController:
         self.ik.reset(q)
         self.measured.update(q)
         self.R_star = level_rotation(self.measured.R_WB)
-        self.hold = self._hold_target()
+        self.hold = self._hold_target(over_feet=False)
         self.mode = "hold"
         self._last_plan, self._v_previous = None, None
 
@@ -106,14 +107,17 @@ class CentroidalIkController:
         self.ik.reset(q, v)
         self._v_previous = None
 
-    def _hold_target(self) -> CentroidalTarget:
-        """Standing: the CoM over the contact points' centroid, not where it was. A jump's plan
-        ends while the robot may still lean over its toes (Case 1's draw, pitch +20 N·m at the
-        apex: the CoM 1.6 cm behind the toes, 6 cm ahead of the feet's centre, when the plan
-        ended); holding the CoM there toppled it forward."""
+    def _hold_target(self, over_feet: bool) -> CentroidalTarget:
+        """Standing where the robot is; with ``over_feet``, the CoM over the contact points'
+        centroid. A jump's plan may end while the robot still leans over its toes (measured
+        after a 20 N·m pitch torque at the apex: the CoM 6 cm ahead of the feet's centre,
+        1.6 cm behind the toes); held there, the robot toppled forward. At start-up the robot
+        stands as placed (``home``: the CoM 7 mm ahead of the centre), so that every
+        scenario starts its first jump from the same standing state as before."""
         m = self.measured
         p_W_com = m.p_W_com.copy()
-        p_W_com[:2] = m.p_W_contacts[:, :2].mean(axis=0)
+        if over_feet:
+            p_W_com[:2] = m.p_W_contacts[:, :2].mean(axis=0)
         return CentroidalTarget(
             p_W_com=p_W_com,
             v_W_com=np.zeros(3),
@@ -150,8 +154,8 @@ class CentroidalIkController:
             target, stance, f_W = self._plan_target(plan, t, v, stance_override)
             mode = "plan"
         else:
-            if self.mode != "hold":  # entering hold: stand where the robot is now
-                self.hold = self._hold_target()
+            if self.mode != "hold":  # entering hold after a plan: stand over the feet
+                self.hold = self._hold_target(over_feet=True)
             target, stance, mode = self.hold, np.ones(4, dtype=bool), "hold"
         self.ik.in_flight = not bool(np.any(stance))
         self.ik.landing = landing

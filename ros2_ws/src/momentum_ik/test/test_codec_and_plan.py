@@ -111,15 +111,7 @@ def test_controller_holds_without_a_plan_and_lifts_a_swing_foot_with_the_landing
     q, v = kuavo.q_nominal.copy(), np.zeros(16)
     step = controller.step(0.0, q, v, None, 0.002)
     assert step.mode == "hold" and step.stance.all()
-    # Hold: the feet stay, the CoM goes over the contact points' centroid at k_r (Eq. 21).
-    before, after = WholeBodyKinematics(kuavo), WholeBodyKinematics(kuavo)
-    before.update(q)
-    after.update(step.q)
-    np.testing.assert_allclose(after.p_W_contacts, before.p_W_contacts, atol=1e-6)  # one Euler step on the manifold
-    offset = before.p_W_contacts[:, :2].mean(axis=0) - before.p_W_com[:2]
-    assert abs(offset[0]) > 0.005  # the nominal posture's CoM is 7 mm ahead of the feet's centre
-    k_r = controller.ik.config.k_r
-    np.testing.assert_allclose(after.p_W_com[:2] - before.p_W_com[:2], k_r * offset * 0.002, rtol=0.05, atol=1e-7)
+    np.testing.assert_allclose(pin.difference(kuavo.pin_model, q, step.q), 0.0, atol=1e-6)  # start-up: as placed
     channels = plan_channels(kuavo, lift_left_after=1)
     plan = MpcPlan.from_channels(channels, {"kind": "mpc_plan", "t_start": "0.0", "state_stamp": "0.0"})
     for k in range(1, 20):
@@ -131,5 +123,9 @@ def test_controller_holds_without_a_plan_and_lifts_a_swing_foot_with_the_landing
     lifted = kin.p_W_contacts[:2, 2] - channels["rho"][0, [2, 5]]
     assert np.all(lifted > 0.001)  # the left foot goes up
     np.testing.assert_allclose(kin.p_W_contacts[2:], channels["rho"][0].reshape(4, 3)[2:], atol=1e-4)  # right stays
-    stale = controller.step(1.0, q, v, plan, 0.002)  # plan 1 s old: hold where the robot is
+    stale = controller.step(1.0, q, v, plan, 0.002)  # plan 1 s old: hold, the CoM over the feet
     assert stale.mode == "hold" and stale.stance.all()
+    kin.update(q)
+    np.testing.assert_allclose(controller.hold.p_W_com[:2], kin.p_W_contacts[:, :2].mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(controller.hold.p_W_com[2], kin.p_W_com[2], atol=1e-12)
+    assert abs(kin.p_W_com[0] - kin.p_W_contacts[:, 0].mean()) > 0.005  # home's CoM is 7 mm ahead of the centre
