@@ -37,14 +37,24 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
     assert standing_still(case3)
 
 
+@pytest.fixture(scope="module")
+def case1():
+    return run_jumps(load_scenario("case1").scenario)
+
+
+def test_case1_cdm_recovers_from_the_apex_torque(case1):
+    """Fig. 5's draw (pitch +20 N·m for 0.1 s at the apex): down, up and standing still (it fell
+    0.9 s after touchdown before the IK followed the measured configuration in landing)."""
+    assert case1.jumps[0].landed and not case1.fallen and standing_still(case1)
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="Case 1's draw (pitch +20 N·m at the apex) touches down at 35° and falls 0.9 s later (README)",
+    reason="Case 1's draw (pitch +20 N·m at the apex) touches down at 35° and peaks at 37° (bound 30°; README)",
 )
-def test_case1_cdm_lands_the_apex_torque():
-    trace = run_jumps(load_scenario("case1").scenario)
-    assert trace.jumps[0].landed and not trace.fallen and standing_still(trace)
-    assert trace.tilt_deg.max() < LANDED_TILT
+def test_case1_cdm_lands_the_apex_torque(case1):
+    assert case1.jumps[0].landed and not case1.fallen and standing_still(case1)
+    assert case1.tilt_deg.max() < LANDED_TILT
 
 
 @pytest.mark.xfail(

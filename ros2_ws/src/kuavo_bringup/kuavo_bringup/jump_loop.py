@@ -61,6 +61,8 @@ class JumpScenario:
     wbc_overrides, cmik_overrides, landing_overrides: fields of WbcConfig / CmikConfig / LandingGains to change.
     force_feedforward: phases in which the WBC tracks the MPC's contact forces (``w_force_plan``).
     momentum_task: phases in which the WBC tracks the plan's angular momentum (``w_angular_momentum``).
+    ik_follows_measured: phases in which the IK's configuration relaxes toward the measured one
+        (:meth:`~momentum_ik.ik_controller.CentroidalIkController.follow`).
     """
 
     jumps: tuple[str, ...] = ("in_place",)
@@ -79,6 +81,7 @@ class JumpScenario:
     landing_overrides: dict = field(default_factory=dict)
     force_feedforward: tuple[str, ...] = ("launch", "landing")
     momentum_task: tuple[str, ...] = ("launch", "landing")
+    ik_follows_measured: tuple[str, ...] = ("landing",)
 
 
 @dataclass(frozen=True)
@@ -173,7 +176,7 @@ def run_jumps(
         t_next = max(t0 + plan.t[-1] for _, plan, t0 in jumps) + s.rest if jumps else s.first_jump_at
     supervisor = JumpSupervisor(jumps)
     jump_mpc = JumpMpc(mpc)
-    jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task)
+    jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task, s.ik_follows_measured)
 
     rec = {k: [] for k in ("t", "com", "tilt", "phase", "contact", "sole", "tau", "control")}
     mpc_times, failures, fallen = [], 0, None

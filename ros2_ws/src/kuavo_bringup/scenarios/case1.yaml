@@ -4,7 +4,7 @@
 description: "Case 1: in-place jump, 20 N·m pitch torque on the torso for 0.1 s at the apex"
 jumps: [in_place]
 first_jump_at: 0.5
-rest: 0.3
+rest: 1.0  # standing time after the plan: as the Monte Carlo sweep's SETTLE, to see it stand still
 inertia_model: cdm
 noise: false
 seed: 0

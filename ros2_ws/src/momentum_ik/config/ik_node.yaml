@@ -7,12 +7,14 @@ ik_node:
     plan_delay: 0.01       # [s] tick t uses the plan of the last MPC tick <= t - plan_delay (lockstep)
     plan_wait: 1.0         # [s wall] wait that long for the wanted plan, then use the newest
     plan_timeout: 0.05     # [s sim] a plan older than this (beyond plan_delay) is stale: hold
+    follow_measured_phases: [landing]  # supervised: the IK's q relaxes toward the measured one in these phases
     cmik:
       k_rho: 10.0          # Table II
       k_r: 10.0            # Table II
       k_R: 10.0            # Table II: 1 (see momentum_ik.config.CmikConfig)
       k_R_flight: 1.0      # the same in flight, where the angular momentum is conserved
       k_R_landing: 1.0     # the same in the landing phase (Table II's value)
+      follow_time_constant: 0.1  # [s] its time constant
     landing:
       kp_xi: 0.1           # Table II
       kd_xi: 0.03

@@ -63,6 +63,9 @@ class CmikConfig:
             2° within 90 ms, the hips extended from 81° to −23° and the feet left the ground
             (a fall). Case 1, 20 draws per magnitude, CDM: 17 / 12 / 2 of 20 land at 20 / 30 /
             40 N·m with 10, 20 / 14 / 3 with 1.
+        follow_time_constant: the time constant with which the IK's configuration relaxes onto
+            the measured one in the phases :class:`~momentum_ik.jump_stage.JumpIk` follows [s]
+            (0: put it there every tick, sensor noise and all).
         w_linear_momentum: W_cm on the linear-momentum rows [1/(kg·m/s)²].
         w_angular_momentum: W_cm on the angular-momentum rows [1/(N·m·s)²].
         w_qdot_base: W_q̇ on the base twist (regularisation).
@@ -83,6 +86,7 @@ class CmikConfig:
     k_R: float = 10.0
     k_R_flight: float = 1.0
     k_R_landing: float = 1.0
+    follow_time_constant: float = 0.1
     w_linear_momentum: float = 1.0
     w_angular_momentum: float = 1.0
     w_qdot_base: float = 1e-6

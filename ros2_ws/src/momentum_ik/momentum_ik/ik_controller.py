@@ -12,7 +12,11 @@ Per control tick, from the measured state (q, v) and the newest MPC plan:
   on all points.
 
 Then Eq. (19) (or Eq. (18), ``form="instantaneous"``) gives the whole-body reference (q, q̇).
-The nominal torso orientation R* is level with the heading the robot had at start.
+The nominal torso orientation R* is level with the heading the robot had at start, and
+after each plan with the heading it has when it enters hold mode (where the supervisor
+places the next jump). With the IK following the measured configuration in the landing
+phase, the old heading made the hold pull the torso's yaw back by the jump's drift: the hip
+yaws' references stepped to ±1 rad/s and one foot's load fell from 163 N to 11 N.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from kuavo_description.model import KuavoModel
 from momentum_ik.cmik import CentroidalTarget, InstantaneousCmik, SimplifiedCmik
@@ -107,6 +112,24 @@ class CentroidalIkController:
         self.ik.reset(q, v)
         self._v_previous = None
 
+    def follow(self, q: np.ndarray, dt: float) -> None:
+        """Relax the IK's configuration toward the measured q (time constant
+        ``CmikConfig.follow_time_constant``), keeping its own velocity; the next step
+        integrates from there.
+
+        In the landing phase (``JumpIk``'s default) the IK's own torso drifts from the robot's:
+        after a 20 N·m pitch torque at the apex (Case 1's draw) it stood at −8° while the robot
+        was at +5°, 0.45 s after touchdown; the knees straightened onto their stop chasing it,
+        and the robot hopped and fell. Following the measured configuration there, it stands.
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.kuavo.pin_model.nq,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be {self.kuavo.pin_model.nq} finite values, got shape {q.shape}")
+        tau = self.ik.config.follow_time_constant
+        share = 1.0 if tau <= 0.0 else 1.0 - np.exp(-dt / tau)
+        model = self.kuavo.pin_model
+        self.ik.reset(pin.integrate(model, self.ik.q, share * pin.difference(model, self.ik.q, q)), self.ik.v)
+
     def _hold_target(self, over_feet: bool) -> CentroidalTarget:
         """Standing where the robot is; with ``over_feet``, the CoM over the contact points'
         centroid. A jump's plan may end while the robot still leans over its toes (measured
@@ -154,7 +177,8 @@ class CentroidalIkController:
             target, stance, f_W = self._plan_target(plan, t, v, stance_override)
             mode = "plan"
         else:
-            if self.mode != "hold":  # entering hold after a plan: stand over the feet
+            if self.mode != "hold":  # entering hold after a plan: stand over the feet, facing as now
+                self.R_star = level_rotation(self.measured.R_WB)
                 self.hold = self._hold_target(over_feet=True)
             target, stance, mode = self.hold, np.ones(4, dtype=bool), "hold"
         self.ik.in_flight = not bool(np.any(stance))

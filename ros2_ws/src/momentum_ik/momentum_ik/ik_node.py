@@ -16,7 +16,8 @@ Supervised (``supervised: true``, the jumping graph): each tick also waits for i
 awaited), while one is, it waits for the plan of the last MPC tick since the jump became
 current, and :class:`momentum_ik.jump_stage.JumpIk` (the in-process loop's own stage) turns
 the phase into the stance, the resyncs at takeoff and touchdown and the WBC's force and
-momentum targets (in the phases ``force_feedforward_phases`` / ``momentum_task_phases``).
+momentum targets (in the phases ``force_feedforward_phases`` / ``momentum_task_phases``),
+and the IK follows the measured configuration in ``follow_measured_phases``.
 Every reference carries the IK's acceleration.
 """
 
@@ -41,7 +42,7 @@ from momentum_ik import ik_codec
 from momentum_ik.cmik import CmikFailed, TargetRejected
 from momentum_ik.config import CmikConfig, LandingGains
 from momentum_ik.ik_controller import CentroidalIkController
-from momentum_ik.jump_stage import FEEDFORWARD_PHASES, JumpIk
+from momentum_ik.jump_stage import FEEDFORWARD_PHASES, FOLLOW_PHASES, JumpIk
 from momentum_ik.plan_sampling import MpcPlan, PlanRejected
 
 MAX_PLANS = 50
@@ -61,6 +62,7 @@ class IkNode(Node):
         self.supervised = bool(self.declare_parameter("supervised", False, ro).value)
         force_phases = list(self.declare_parameter("force_feedforward_phases", list(FEEDFORWARD_PHASES), ro).value)
         momentum_phases = list(self.declare_parameter("momentum_task_phases", list(FEEDFORWARD_PHASES), ro).value)
+        follow_phases = list(self.declare_parameter("follow_measured_phases", list(FOLLOW_PHASES), ro).value)
         if not (self.control_period > 0 and self.mpc_period > 0 and self.plan_delay >= 0):
             raise ConfigError("control_period and mpc_period must be positive, plan_delay non-negative")
         self.kuavo = load_kuavo()
@@ -71,7 +73,12 @@ class IkNode(Node):
             form=form,
             plan_timeout=plan_timeout + self.plan_delay,
         )
-        self.jump = JumpIk(self.controller, tuple(p for p in force_phases if p), tuple(p for p in momentum_phases if p))
+        self.jump = JumpIk(
+            self.controller,
+            tuple(p for p in force_phases if p),
+            tuple(p for p in momentum_phases if p),
+            tuple(p for p in follow_phases if p),
+        )
         self.ticks = PendingTicks(("odom", "joints", "phase") if self.supervised else ("odom", "joints"))
         self.phases: dict[int, object] = {}  # supervised: the PhaseState of each waiting tick
         self.plans: dict[int, MpcPlan] = {}

@@ -11,6 +11,9 @@ reference:
   schedule;
 * in landing, Eq. (21)'s orientation gain is ``k_R_landing`` (the IK does not pull a torso
   that landed tilted level faster than the MPC's momentum plan turns it);
+* in the phases named in ``follow_measured`` (default: landing) the IK's configuration relaxes
+  toward the measured one each tick
+  (:meth:`~momentum_ik.ik_controller.CentroidalIkController.follow`);
 * the WBC tracks the MPC's contact forces and the plan's angular momentum only in the
   phases named in ``force_feedforward`` and ``momentum_task``.
 """
@@ -24,6 +27,7 @@ from momentum_ik.plan_sampling import MpcPlan
 from momentum_ik.wbc import WbcReference
 
 FEEDFORWARD_PHASES = ("launch", "landing")
+FOLLOW_PHASES = ("landing",)
 
 
 def stance_override(phase: str, stance_feet: np.ndarray) -> np.ndarray | None:
@@ -41,9 +45,11 @@ class JumpIk:
         controller: CentroidalIkController,
         force_feedforward: tuple[str, ...] = FEEDFORWARD_PHASES,
         momentum_task: tuple[str, ...] = FEEDFORWARD_PHASES,
+        follow_measured: tuple[str, ...] = FOLLOW_PHASES,
     ) -> None:
         self.controller = controller
         self.force_feedforward, self.momentum_task = tuple(force_feedforward), tuple(momentum_task)
+        self.follow_measured = tuple(follow_measured)
         self.phase = "stance"
 
     def step(
@@ -60,6 +66,8 @@ class JumpIk:
         raises the CMIK's errors (the phase is taken over either way)."""
         if phase != self.phase and phase in ("flight", "landing"):
             self.controller.resync(q, v)
+        elif phase == self.phase and phase in self.follow_measured:
+            self.controller.follow(q, dt)
         self.phase = phase
         override = stance_override(phase, stance_feet)
         step = self.controller.step(t, q, v, plan, dt, stance_override=override, landing=phase == "landing")

@@ -123,8 +123,13 @@ def test_controller_holds_without_a_plan_and_lifts_a_swing_foot_with_the_landing
     lifted = kin.p_W_contacts[:2, 2] - channels["rho"][0, [2, 5]]
     assert np.all(lifted > 0.001)  # the left foot goes up
     np.testing.assert_allclose(kin.p_W_contacts[2:], channels["rho"][0].reshape(4, 3)[2:], atol=1e-4)  # right stays
+    q = q.copy()
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.05, 0.3)).coeffs()  # the jump turned and tilted the robot
     stale = controller.step(1.0, q, v, plan, 0.002)  # plan 1 s old: hold, the CoM over the feet
     assert stale.mode == "hold" and stale.stance.all()
+    np.testing.assert_allclose(
+        controller.R_star, pin.rpy.rpyToMatrix(0.0, 0.0, 0.3), atol=1e-12
+    )  # level, facing as now
     kin.update(q)
     np.testing.assert_allclose(controller.hold.p_W_com[:2], kin.p_W_contacts[:, :2].mean(axis=0), atol=1e-12)
     np.testing.assert_allclose(controller.hold.p_W_com[2], kin.p_W_com[2], atol=1e-12)

@@ -1,6 +1,7 @@
 """The IK stage of the jumping loop: the supervisor's phase → stance, resyncs, WBC targets."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from kuavo_description.model import load_kuavo
@@ -52,3 +53,44 @@ def test_the_landing_phase_selects_the_landing_orientation_gain(kuavo):
         stage.step(0.002 * k, q, v, None, 0.002, phase, np.array([True, True]))
         seen.append(controller.ik.landing)
     assert seen == [False, False, True, False]
+
+
+def test_the_ik_follows_the_measured_configuration_in_the_landing_phase_only(kuavo):
+    controller = CentroidalIkController(kuavo)
+    calls = []
+    original = controller.follow
+    controller.follow = lambda q, dt: (calls.append(phase), original(q, dt))
+    stage = JumpIk(controller)
+    q, v = kuavo.q_nominal.copy(), np.zeros(kuavo.pin_model.nv)
+    sequence = ["stance", "launch", "flight", "flight", "landing", "landing", "landing", "stance", "stance"]
+    for k, phase in enumerate(sequence):
+        stage.step(0.002 * k, q, v, None, 0.002, phase, np.array([True, True]))
+    assert calls == ["landing", "landing"]  # the first landing tick resyncs instead
+    calls.clear()
+    stage = JumpIk(controller, follow_measured=())
+    for k, phase in enumerate(sequence):
+        stage.step(0.002 * k, q, v, None, 0.002, phase, np.array([True, True]))
+    assert calls == []
+
+
+def test_follow_relaxes_the_ik_configuration_toward_the_measured_one(kuavo):
+    model = kuavo.pin_model
+    controller = CentroidalIkController(kuavo)
+    q_ik = kuavo.q_nominal.copy()
+    controller.reset(q_ik)
+    v_ik = np.linspace(-0.5, 0.5, model.nv)
+    controller.ik.v = v_ik.copy()
+    q_measured = pin.integrate(model, q_ik, np.linspace(0.1, -0.1, model.nv))
+    tau = controller.ik.config.follow_time_constant
+    controller.follow(q_measured, 0.002)
+    share = 1.0 - np.exp(-0.002 / tau)
+    expected = pin.integrate(model, q_ik, share * pin.difference(model, q_ik, q_measured))
+    np.testing.assert_allclose(controller.ik.q, expected, atol=1e-12)
+    np.testing.assert_allclose(controller.ik.v, v_ik)  # its own velocity is kept
+    for _ in range(round(10 * tau / 0.002)):  # ten time constants: e^-10 of the gap is left
+        controller.follow(q_measured, 0.002)
+    assert np.abs(pin.difference(model, q_measured, controller.ik.q)).max() < 1e-4 * 0.1
+    before = controller.ik.q.copy()
+    with pytest.raises(ValueError, match="finite"):
+        controller.follow(np.full(model.nq, np.nan), 0.002)
+    np.testing.assert_array_equal(controller.ik.q, before)  # a bad measurement changes nothing
