@@ -31,9 +31,9 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
         assert (
             jump.com_apex - jump.com_height_before > 0.07
         )  # CoM rise, measured 0.086–0.097 m over seeds 0–11 (plan 0.101 m)
-        assert jump.foot_clearance > 0.05  # measured 0.112–0.117 m (seed 0)
-        assert abs(jump.distance) < 0.05  # in place (measured −0.029 to −0.036 m, seed 0)
-    assert case3.tilt_deg.max() < 25.0  # measured 15–21° over seeds 0–11 (21–24° before the level-torso plans)
+        assert jump.foot_clearance > 0.05  # measured 0.112–0.118 m (seed 0)
+        assert abs(jump.distance) < 0.05  # in place (measured −0.028 to −0.037 m, seed 0)
+    assert case3.tilt_deg.max() < 25.0  # measured 14–19° over seeds 0–11 (21–24° before the level-torso plans)
     assert standing_still(case3)
 
 

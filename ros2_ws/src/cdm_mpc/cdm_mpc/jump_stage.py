@@ -77,7 +77,8 @@ class JumpMpc:
             self.jump_id, self.previous, self.landing = phase.jump_id, None, None
         if phase.phase == "landing":
             if self.landing is None:
-                self.landing = LandingReference(state, t, float(plan.r[-1, 2]), self.config)
+                p_xy_stand = plan.r[-1, 0:2] - plan.rho[-1, :, 0:2].mean(axis=0)  # the plan's standing posture
+                self.landing = LandingReference(state, t, float(plan.r[-1, 2]), self.config, p_xy_stand=p_xy_stand)
             return self.landing.window(t)
         self.landing = None
         return self.reference.window(t - phase.shift)

@@ -87,8 +87,9 @@ class LandingReference:
     """Stand up where the robot touched down: the MPC's reference after a measured touchdown.
 
     Over ``rise`` seconds (a smoothstep, with its velocity) the CoM goes from where it was at
-    touchdown to standing: at the height ``z_stand``, over the centre of the four contact
-    points; feet where they landed, zero momentum. The plan's own landing assumes the plan's
+    touchdown to standing: at the height ``z_stand``, ``p_xy_stand`` [m] from the centre of
+    the four contact points (the plan's own standing offset: 7 mm ahead in place); feet
+    where they landed, zero momentum. The plan's own landing assumes the plan's
     touchdown height and crouch; a lower or earlier landing tracked along it was driven back
     up into the air. The CoM is moved over the feet, not held above the touchdown point: after
     Case 1's draw (pitch +20 N·m at the apex) the robot landed with the CoM 2.5 cm ahead of
@@ -96,11 +97,19 @@ class LandingReference:
     after touchdown (CDM; SRBM stood).
     """
 
-    def __init__(self, state, t_touchdown: float, z_stand: float, config: MpcConfig, rise: float = 0.6) -> None:
+    def __init__(
+        self,
+        state,
+        t_touchdown: float,
+        z_stand: float,
+        config: MpcConfig,
+        rise: float = 0.6,
+        p_xy_stand: np.ndarray | tuple[float, float] = (0.0, 0.0),
+    ) -> None:
         self.state, self.t0, self.z_stand, self.config, self.rise = state, t_touchdown, z_stand, config, rise
         self.rho = state.rho.copy()
         self.rho[:, 2] = 0.0
-        self.r_stand = np.r_[self.rho[:, 0:2].mean(axis=0), z_stand]
+        self.r_stand = np.r_[self.rho[:, 0:2].mean(axis=0) + np.asarray(p_xy_stand, dtype=float), z_stand]
 
     def window(self, t: float) -> MpcReference:
         c = self.config

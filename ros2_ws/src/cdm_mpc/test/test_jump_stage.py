@@ -62,8 +62,10 @@ def test_touchdown_switches_to_standing_up_where_the_robot_landed(setup):
     assert isinstance(stage.landing, LandingReference)
     assert first.contact.all() and np.allclose(first.r[0], landed.r)
     assert first.r[-1, 2] == pytest.approx(plan.r[-1, 2])  # stands up to the plan's final height
-    # ... over the centre of the feet, not above the touchdown point
-    np.testing.assert_allclose(first.r[-1, :2], landed.rho[:, :2].mean(axis=0), atol=1e-12)
+    # ... over the centre of the feet as the plan stands (not above the touchdown point)
+    p_xy_stand = plan.r[-1, :2] - plan.rho[-1, :, :2].mean(axis=0)
+    assert np.linalg.norm(p_xy_stand) > 0.005  # the in-place plan ends with the CoM 7 mm ahead
+    np.testing.assert_allclose(first.r[-1, :2], landed.rho[:, :2].mean(axis=0) + p_xy_stand, atol=1e-12)
     np.testing.assert_allclose(np.diff(first.r, axis=0) / config.dt, (first.rd[1:] + first.rd[:-1]) / 2, atol=2e-3)
     # the landing reference is fixed at the touchdown tick: a later tick shifts along it
     later = stage.window(1.4, landed, phase("landing"), plan)

@@ -87,6 +87,7 @@ class CentroidalIkController:
         self.plan_timeout = plan_timeout
         self.hold: CentroidalTarget | None = None
         self.R_star: np.ndarray | None = None
+        self._p_B_stand = np.zeros(3)
         self.mode = "hold"
         self._last_plan: MpcPlan | None = None
         self._v_previous: np.ndarray | None = None
@@ -101,6 +102,9 @@ class CentroidalIkController:
         self.ik.reset(q)
         self.measured.update(q)
         self.R_star = level_rotation(self.measured.R_WB)
+        m = self.measured
+        p_W_offset = np.r_[m.p_W_com[:2] - m.p_W_contacts[:, :2].mean(axis=0), 0.0]
+        self._p_B_stand = self.R_star.T @ p_W_offset  # the CoM relative to the feet's centre, heading frame
         self.hold = self._hold_target(over_feet=False)
         self.mode = "hold"
         self._last_plan, self._v_previous = None, None
@@ -132,15 +136,15 @@ class CentroidalIkController:
 
     def _hold_target(self, over_feet: bool) -> CentroidalTarget:
         """Standing where the robot is; with ``over_feet``, the CoM over the contact points'
-        centroid. A jump's plan may end while the robot still leans over its toes (measured
-        after a 20 N·m pitch torque at the apex: the CoM 6 cm ahead of the feet's centre,
-        1.6 cm behind the toes); held there, the robot toppled forward. At start-up the robot
-        stands as placed (``home``: the CoM 7 mm ahead of the centre), so that every
-        scenario starts its first jump from the same standing state as before."""
+        centroid as it stood at start-up (``home``: 7 mm ahead of it), turned with the heading.
+        A jump's plan may end while the robot still leans over its toes (measured after a
+        20 N·m pitch torque at the apex: the CoM 6 cm ahead of the feet's centre, 1.6 cm behind
+        the toes); held there, the robot toppled forward. At start-up the robot stands as
+        placed, so that every scenario starts its first jump from the same standing state."""
         m = self.measured
         p_W_com = m.p_W_com.copy()
         if over_feet:
-            p_W_com[:2] = m.p_W_contacts[:, :2].mean(axis=0)
+            p_W_com[:2] = m.p_W_contacts[:, :2].mean(axis=0) + (self.R_star @ self._p_B_stand)[:2]
         return CentroidalTarget(
             p_W_com=p_W_com,
             v_W_com=np.zeros(3),

@@ -130,7 +130,13 @@ def test_controller_holds_without_a_plan_and_lifts_a_swing_foot_with_the_landing
     np.testing.assert_allclose(
         controller.R_star, pin.rpy.rpyToMatrix(0.0, 0.0, 0.3), atol=1e-12
     )  # level, facing as now
+    kin.update(kuavo.q_nominal)
+    p_stand = kin.p_W_com[:2] - kin.p_W_contacts[:, :2].mean(axis=0)  # as it stood at start-up
+    assert abs(p_stand[0]) > 0.005  # home's CoM is 7 mm ahead of the feet's centre
     kin.update(q)
-    np.testing.assert_allclose(controller.hold.p_W_com[:2], kin.p_W_contacts[:, :2].mean(axis=0), atol=1e-12)
+    c, s = np.cos(0.3), np.sin(0.3)
+    p_W_stand = np.array([[c, -s], [s, c]]) @ p_stand  # turned with the heading
+    np.testing.assert_allclose(
+        controller.hold.p_W_com[:2], kin.p_W_contacts[:, :2].mean(axis=0) + p_W_stand, atol=1e-12
+    )
     np.testing.assert_allclose(controller.hold.p_W_com[2], kin.p_W_com[2], atol=1e-12)
-    assert abs(kin.p_W_com[0] - kin.p_W_contacts[:, 0].mean()) > 0.005  # home's CoM is 7 mm ahead of the centre
