@@ -8,8 +8,8 @@ Per control tick, from the measured state (q, v) and the newest MPC plan:
   (:mod:`momentum_ik.landing`), with the estimate from the measured state;
 * **hold mode** (no plan yet, or it went stale): hold the feet where the robot stood when it
   entered hold mode and the CoM where it was at start-up, or, after a plan, at the height it
-  had then over the centre of the four contact points; level torso, zero momentum — stance
-  on all points.
+  had then and at the start-up offset from the centre of the four contact points; level
+  torso, zero momentum — stance on all points.
 
 Then Eq. (19) (or Eq. (18), ``form="instantaneous"``) gives the whole-body reference (q, q̇).
 The nominal torso orientation R* is level with the heading the robot had at start, and
