@@ -63,12 +63,15 @@ def test_in_process_twin_gives_the_same_trace(run, tmp_path):
     assert result.ticks >= 1640
     w = result.windows
     assert w["launch"].com < 1e-10 and w["launch"].joints < 1e-9, w["launch"]
-    # The flight amplifies the messages' rounding (first 1e-12 at 1.242 s) to 0.022 rad in the
-    # joints by touchdown and 2e-4 m / 0.018 rad after it (measured; 0.027 rad, 6e-4 m / 0.015 rad
-    # with the previous round's plans). It was 8e-6 rad and 6e-7 m
-    # while Eq. (22) steered the feet toward the MPC's leg vector at the tick; its touchdown leg
-    # vector (LandingGains.leg_vector) lands far more often but follows the MPC's plan more closely.
-    assert w["flight"].com < 1e-5 and w["flight"].joints < 0.05, w["flight"]
+    # The flight amplifies the messages' rounding (first 1e-12 at 1.242 s) to 0.078 rad in the
+    # joints by touchdown and 4e-4 m / 0.027 rad after it (measured). With the WBC's flight
+    # weights of the previous round (torso 10, joints 1 instead of 0.1, 0.1) it was 0.022 rad
+    # and 2e-4 m / 0.018 rad: the same amplification in kind (the in-place jump's plan moved by
+    # 1e-12 m gives 3–8 N·m of torque difference in the flight's first 0.15 s with either), the
+    # feet's task leading now. It was 8e-6 rad and 6e-7 m while Eq. (22) steered the feet toward
+    # the MPC's leg vector at the tick; its touchdown leg vector (LandingGains.leg_vector) lands
+    # far more often but follows the MPC's plan more closely.
+    assert w["flight"].com < 1e-5 and w["flight"].joints < 0.1, w["flight"]
     assert w["landing"].com < 2e-3 and w["landing"].joints < 0.05, w["landing"]
     (g,), (p,) = result.graph, result.in_process
     assert g["landed"] and p["landed"]

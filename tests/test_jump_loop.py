@@ -1,9 +1,10 @@
 """In-process jumping loop (library plan → CDM-MPC → CMIK + landing → WBC → MuJoCo), in-place jump.
 
-Asserted is what the loop achieves with the estimator on and sensor noise off: a launch with
-a level torso, a flight detected from measured contact, and a landing: no fall, feet back on
-the ground, torso within 2° of upright and the CoM still at the end. With sensor noise on the
-same jump landed for seeds 0–7 (README); Case 3 (``test_paper_cases.py``) is the noisy test.
+Asserted is what the loop achieves with the estimator on and sensor noise off: a launch that
+leans no more than the plan, a flight detected from measured contact, and a landing: no fall,
+feet back on the ground, torso within 2° of upright and the CoM still at the end. With sensor
+noise on the same jump landed for seeds 0–7 (README); Case 3 (``test_paper_cases.py``) is the
+noisy test.
 """
 
 import numpy as np
@@ -36,10 +37,20 @@ def test_the_robot_launches_and_flies(trace):
     assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.120 m)
 
 
-def test_the_launch_keeps_the_torso_level(trace):
+def test_the_launch_leans_no_more_than_the_plan(trace):
+    """The force-led launch (the WBC follows the MPC's forces, ``WbcConfig.w_torso_plan``)
+    turns the torso as the plan's angular momentum does, within the plan's own lean."""
+    from cdm_planner.library import TrajectoryLibrary
+
+    plan = TrajectoryLibrary.load().trajectory("in_place")
+    x, y = plan.q[:, 3], plan.q[:, 4]
+    plan_tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+    plan_launch_tilt = plan_tilt[plan.t <= plan.spec.launch_duration].max()  # 8.8°
     launch = trace.phase == PHASES.index("launch")
     assert launch.sum() > 300
-    assert trace.tilt_deg[launch].max() < 6.0  # measured 4.8° (7.4° while the plan leaned the torso 19°)
+    # measured 7.6°; 4.8° while the WBC's kinematic tasks outweighed the MPC's forces (with
+    # the IK's k_R = 10), 7.4° while the plan leaned the torso 19°
+    assert trace.tilt_deg[launch].max() < plan_launch_tilt
     assert np.median(trace.mpc_time) > 0  # one real-time iteration every 10 ms
 
 

@@ -5,8 +5,9 @@ the next jump starts (the run's fall detection: torso tilt over 60°, base below
 The tests add what the issue asks of a landing: feet back on the ground, the torso within
 a stated tilt, and the robot standing still afterwards.
 
-Case 3 passes. Cases 1 and 2 do not yet: they are strict ``xfail`` tests of the paper's
-claim, so the day they pass the suite says so (README, "The paper's cases").
+Cases 3 and 1 pass. Case 2 does not yet: its ten jumps are a strict ``xfail`` test of the
+paper's claim, so the day it passes the suite says so (README, "The paper's cases"); its first
+eight jumps (0.5, 1.0 and 1.5 m/s) are a test of their own.
 """
 
 import pytest
@@ -32,8 +33,8 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
             jump.com_apex - jump.com_height_before > 0.07
         )  # CoM rise, measured 0.086–0.097 m over seeds 0–11 (plan 0.101 m)
         assert jump.foot_clearance > 0.05  # measured 0.112–0.118 m (seed 0)
-        assert abs(jump.distance) < 0.05  # in place (measured −0.028 to −0.037 m, seed 0)
-    assert case3.tilt_deg.max() < 25.0  # measured 14–19° over seeds 0–11 (21–24° before the level-torso plans)
+        assert abs(jump.distance) < 0.05  # in place (measured −0.004 to −0.012 m, seed 0)
+    assert case3.tilt_deg.max() < 25.0  # measured 13–14° over seeds 0–3 (21–24° before the level-torso plans)
     assert standing_still(case3)
 
 
@@ -48,18 +49,37 @@ def test_case1_cdm_recovers_from_the_apex_torque(case1):
     assert case1.jumps[0].landed and not case1.fallen and standing_still(case1)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Case 1's draw (pitch +20 N·m at the apex) touches down at 35° and peaks at 37° (bound 30°; README)",
-)
 def test_case1_cdm_lands_the_apex_torque(case1):
+    """The same draw within the landing bound: measured peak tilt 24.5° (37° before the
+    WBC followed the MPC's forces in the launch and the landing and the feet in flight)."""
     assert case1.jumps[0].landed and not case1.fallen and standing_still(case1)
     assert case1.tilt_deg.max() < LANDED_TILT
 
 
+@pytest.fixture(scope="module")
+def case2():
+    return run_jumps(load_scenario("case2").scenario)
+
+
+def test_case2_lands_the_jumps_up_to_1_5_m_per_s(case2):
+    """Fig. 7's sequence (noise on, seed 0): the three jumps at 0.5 m/s, three at 1.0 and two at
+    1.5 land (before the force-led WBC the first at 1.0 m/s fell)."""
+    from cdm_planner.library import TrajectoryLibrary
+
+    library = TrajectoryLibrary.load()
+    commands = load_scenario("case2").scenario.jumps[:8]
+    assert commands == ("forward_0.5",) * 3 + ("forward_1.0",) * 3 + ("forward_1.5",) * 2
+    assert len(case2.jumps) >= 9
+    for jump, name in zip(case2.jumps[:8], commands, strict=True):
+        plan = library.trajectory(name)
+        assert jump.landed, name
+        # measured 0.23–0.24 / 0.44 / 0.63–0.64 m of the plans' 0.246 / 0.495 / 0.746 m
+        assert jump.distance > 0.75 * (plan.r[-1, 0] - plan.r[0, 0]), (name, jump.distance)
+
+
 @pytest.mark.xfail(
-    strict=True, reason="Case 2: the fourth forward jump, the first at 1.0 m/s, falls (README, 'The paper's cases')"
+    strict=True,
+    reason="Case 2: the ninth jump, the first at 2.0 m/s, falls (its plan pitches the torso ±52°; README)",
 )
-def test_case2_ten_forward_jumps_without_a_fall():
-    trace = run_jumps(load_scenario("case2").scenario)
-    assert len(trace.jumps) == 10 and all(j.landed for j in trace.jumps) and not trace.fallen
+def test_case2_ten_forward_jumps_without_a_fall(case2):
+    assert len(case2.jumps) == 10 and all(j.landed for j in case2.jumps) and not case2.fallen

@@ -11,7 +11,7 @@ ik_node:
     cmik:
       k_rho: 10.0          # Table II
       k_r: 10.0            # Table II
-      k_R: 10.0            # Table II: 1 (see momentum_ik.config.CmikConfig)
+      k_R: 1.0             # Table II
       k_R_flight: 1.0      # the same in flight, where the angular momentum is conserved
       k_R_landing: 1.0     # the same in the landing phase (Table II's value)
       follow_time_constant: 0.1  # [s] its time constant

@@ -9,6 +9,9 @@ wbc_node:
       w_torso: 10.0
       w_foot: 10.0
       w_joint: 1.0
+      w_force_plan: 10.0       # [1/N²] pull toward the MPC's forces (launch, landing)
+      w_torso_plan: 0.1        # the torso and joint tasks' weights then (force-led stance)
+      w_joint_plan: 0.1
       pd_kp:                   # low-gain joint PD around the IK reference, by joint type [N·m/rad]
         hip_yaw: 20.0
         hip_roll: 20.0

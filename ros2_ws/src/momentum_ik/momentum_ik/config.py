@@ -45,9 +45,14 @@ class CmikConfig:
         k_rho: foot-point feedback gain of Eq. (20) [1/s] (Table II: 10).
         k_r: CoM feedback gain of Eq. (21) [1/s] (Table II: 10); applied as m·k_r·Δr so it is
             a CoM-velocity correction (see :mod:`momentum_ik.cmik`).
-        k_R: torso-orientation feedback gain of Eq. (21) [N·m·s]. Table II gives 1; with our
-            reading of Eq. (21) (an angle in rad added to h in N·m·s) the torso pitched 4.4°
-            during the in-place launch with 1 and 0.6° with 10, so the default is 10.
+        k_R: torso-orientation feedback gain of Eq. (21) [N·m·s] (Table II: 1). With the
+            WBC's earlier weights the torso pitched 4.4° during the in-place launch with 1 and
+            0.6° with 10, and the default was 10. With the force-led WBC
+            (``WbcConfig.w_torso_plan``) the launch follows the plan's angular momentum, and 10
+            leaned against it: the in-place launch tilts 6.2° with 10 and 7.6° with 1 (the plan
+            itself 8.8°); Case 2, seeds 0–3, 28 of 40 jumps landed with 10 and 32 with 1; in hold
+            mode, 10 shook the robot at the switch from the landing (CoM at 0.054 m/s, above
+            the standing-still bound, at the end of Case 3 for seeds 0, 2 and 3 of 0–3).
         k_R_flight: the same gain while no contact point is in stance. In flight the angular
             momentum is conserved, so Eq. (21)'s orientation augment asks the IK for momentum
             the robot does not have, and the IK's reference then wants the torso level and the
@@ -83,7 +88,7 @@ class CmikConfig:
 
     k_rho: float = 10.0
     k_r: float = 10.0
-    k_R: float = 10.0
+    k_R: float = 1.0
     k_R_flight: float = 1.0
     k_R_landing: float = 1.0
     follow_time_constant: float = 0.1
@@ -160,9 +165,20 @@ class WbcConfig:
         kp_angular_momentum: its gain [1/s].
         w_contact_soft: weight of the stance rows when the hard QP is infeasible and they are
             retried as a cost (0: no retry, the failure is raised) [1/(m/s²)²].
-        w_force_plan: weight pulling the contact forces toward the MPC's, when given [1/N²].
-            1e-3 let the torso and joint tasks shift the launch's load onto the heels (the toes
-            lifted); 0.1 follows the MPC's forces to a few N.
+        w_force_plan: weight pulling the contact forces toward the MPC's, when the reference
+            carries them (launch and landing) [1/N²]. 1e-3 let the torso and joint tasks shift the
+            launch's load onto the heels (the toes lifted).
+        w_torso_plan, w_joint_plan: the torso and joint tasks' weights when the reference carries
+            the MPC's forces: the stance legs are then force-led, and the kinematic tasks take
+            what the forces leave free. With ``w_torso``/``w_joint`` (10, 1) and ``w_force_plan``
+            0.1 the joint task's PD accelerations (joints at 15–30 rad/s near takeoff) won over
+            the forces: at 1.0 m/s the QP pushed 62 N forward per point where the MPC planned
+            100 N, and the robot left at 0.81 m/s and −0.02 N·m·s of pitch momentum (plan: 1.0 m/s,
+            −1.49 N·m·s) and fell. Force-led (10, 0.1, 0.1): 0.88–0.90 m/s and −0.7 to −1.0 N·m·s;
+            Case 2 lands its first eight jumps (was three).
+        w_torso_flight, w_joint_flight: the same in flight, where the swing feet's task
+            (``w_foot``) leads: angular momentum is conserved, and the torso and feet tasks
+            cannot both be met. With (10, 1) Case 2 landed 3 of its jumps, with (0.1, 0.1) 8.
         kp_torso_position: [1/s²].
         kd_torso_position: [1/s].
         kp_torso_orientation: [1/s²].
@@ -193,7 +209,11 @@ class WbcConfig:
     w_foot: float = 10.0
     w_joint: float = 1.0
     w_force: float = 1e-6
-    w_force_plan: float = 0.1
+    w_force_plan: float = 10.0
+    w_torso_plan: float = 0.1
+    w_joint_plan: float = 0.1
+    w_torso_flight: float = 0.1
+    w_joint_flight: float = 0.1
     w_angular_momentum: float = 0.0
     w_contact_soft: float = 1e4
     kp_angular_momentum: float = 20.0

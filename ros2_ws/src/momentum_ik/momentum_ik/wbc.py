@@ -13,7 +13,10 @@ torques are eliminated through the actuated rows of Eq. (1) and recovered afterw
            |f_x|, |f_y| ≤ μ f_z,  0 ≤ f_z ≤ f_max      stance points;  f = 0 otherwise
 
 with f_ref the MPC's forces when the reference carries them (w_f = ``w_force_plan``: the
-feedforward of launch and landing), else the previous tick's (w_f = ``w_force``); M and
+feedforward of launch and landing), else the previous tick's (w_f = ``w_force``). With the
+MPC's forces the stance is force-led: the torso and joint tasks weigh ``w_torso_plan`` and
+``w_joint_plan`` instead, so that the launch delivers the planned momentum rather than the
+IK's kinematics (see :class:`~momentum_ik.config.WbcConfig`). M and
 b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``); P the independent heel/toe rows
 of :mod:`momentum_ik.kinematics`; task accelerations ``a = a_ref + k_p e + k_d ė`` toward
 the IK reference (a_ref: the difference of consecutive reference velocities). The torso task is written in base_link
@@ -319,14 +322,23 @@ class WholeBodyController:
         # Cost ½ xᵀ H x + gᵀ x of the weighted tasks.
         H = np.zeros((n, n))
         g = np.zeros(n)
-        H[range(6), range(6)] = c.w_torso
-        g[:6] = -c.w_torso * tasks["torso"]
-        H[range(6, nv), range(6, nv)] = c.w_joint
-        g[6:nv] = -c.w_joint * tasks["joints"]
+        # Force-led stance: with the MPC's forces to follow, the kinematic tasks weigh less;
+        # in flight, less than the swing feet.
+        force_led = bool(mode.points) and ref.f_W is not None
+        if not mode.points:
+            w_torso, w_joint = c.w_torso_flight, c.w_joint_flight
+        elif force_led:
+            w_torso, w_joint = c.w_torso_plan, c.w_joint_plan
+        else:
+            w_torso, w_joint = c.w_torso, c.w_joint
+        H[range(6), range(6)] = w_torso
+        g[:6] = -w_torso * tasks["torso"]
+        H[range(6, nv), range(6, nv)] = w_joint
+        g[6:nv] = -w_joint * tasks["joints"]
         # Force regularisation around the previous tick's forces (first tick: the static share
         # m g per stance point): it fixes the distribution the tasks leave free and, unlike a
         # pull toward zero or any fixed split, biases no steady state.
-        if mode.points and ref.f_W is not None:  # the MPC's forces: the feedforward of the launch
+        if force_led:  # the MPC's forces: the feedforward of the launch and the landing
             H[range(nv, n), range(nv, n)] = c.w_force_plan
             g[nv:] = -c.w_force_plan * np.asarray(ref.f_W, dtype=float)[mode.points].reshape(-1)
         elif mode.points:

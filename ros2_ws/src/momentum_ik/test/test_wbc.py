@@ -167,3 +167,32 @@ def test_bad_inputs_are_rejected(kuavo):
         wbc.solve(q, v, WbcReference(q, v, np.full(16, np.inf), STANCE))
     out = wbc.solve(q, v, ref)  # still works afterwards
     assert np.all(np.isfinite(out.tau))
+
+
+def test_with_the_mpc_forces_the_stance_is_force_led(kuavo):
+    """Given the MPC's forces, the torso and joint tasks weigh ``w_torso_plan``/``w_joint_plan``:
+    a torso reference that asks for other forces moves them far less than with the stance
+    weights (the launch used to lose its planned push that way; ``WbcConfig``)."""
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    q_ref = q.copy()
+    q_ref[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.1, 0.0)).coeffs()  # the torso pitched 0.1 rad
+    weight = kuavo.total_mass * 9.81
+    f_mpc = np.tile([0.0, 0.0, weight / 4], (4, 1))  # standing still: the weight, no moment
+    ref = WbcReference(q_ref, v, np.zeros(16), STANCE, f_W=f_mpc)
+    led = WholeBodyController(kuavo)
+    old = WholeBodyController(kuavo, WbcConfig(w_force_plan=0.1, w_torso_plan=10.0, w_joint_plan=1.0))
+    error_led = np.abs(led.solve(q, v, ref).f_W - f_mpc).max()
+    error_old = np.abs(old.solve(q, v, ref).f_W - f_mpc).max()
+    print(f"force deviation: force-led {error_led:.2f} N, stance weights {error_old:.2f} N")
+    assert error_led < 0.02 * weight and error_led < 0.1 * error_old
+    # without the MPC's forces the same reference is the stance weights' business
+    H = led.build(q, v, WbcReference(q_ref, v, np.zeros(16), STANCE)).H
+    assert H[0, 0] == pytest.approx(led.config.w_torso) and H[6, 6] == pytest.approx(led.config.w_joint)
+    H = led.build(q, v, ref).H
+    assert H[0, 0] == pytest.approx(led.config.w_torso_plan) and H[6, 6] == pytest.approx(led.config.w_joint_plan)
+    # in flight, w_torso_flight / w_joint_flight (the swing feet's task adds the same to both)
+    flight = WbcReference(q_ref, v, np.zeros(16), FLIGHT)
+    other = WholeBodyController(kuavo, WbcConfig(w_torso_flight=5.0, w_joint_flight=2.0))
+    dH = np.diag(other.build(q, v, flight).H - led.build(q, v, flight).H)
+    np.testing.assert_allclose(dH[:6], 5.0 - led.config.w_torso_flight, atol=1e-9)
+    np.testing.assert_allclose(dH[6:16], 2.0 - led.config.w_joint_flight, atol=1e-9)
