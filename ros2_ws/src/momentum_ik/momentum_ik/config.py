@@ -178,7 +178,8 @@ class WbcConfig:
             Case 2 lands its first eight jumps (was three).
         w_torso_flight, w_joint_flight: the same in flight, where the swing feet's task
             (``w_foot``) leads: angular momentum is conserved, and the torso and feet tasks
-            cannot both be met. With (10, 1) Case 2 landed 3 of its jumps, with (0.1, 0.1) 8.
+            cannot both be met. With (10, 1) Case 2 landed 3 of its jumps, with (0.1, 0.1) 8;
+            Case 1 at 20 and 30 N·m (30 draws each) landed the same with torso 1 as with 0.1.
         kp_torso_position: [1/s²].
         kd_torso_position: [1/s].
         kp_torso_orientation: [1/s²].

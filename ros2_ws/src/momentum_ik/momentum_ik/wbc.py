@@ -16,7 +16,8 @@ with f_ref the MPC's forces when the reference carries them (w_f = ``w_force_pla
 feedforward of launch and landing), else the previous tick's (w_f = ``w_force``). With the
 MPC's forces the stance is force-led: the torso and joint tasks weigh ``w_torso_plan`` and
 ``w_joint_plan`` instead, so that the launch delivers the planned momentum rather than the
-IK's kinematics (see :class:`~momentum_ik.config.WbcConfig`). M and
+IK's kinematics; in flight they weigh ``w_torso_flight`` and ``w_joint_flight``, below the
+swing feet (see :class:`~momentum_ik.config.WbcConfig`). M and
 b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``); P the independent heel/toe rows
 of :mod:`momentum_ik.kinematics`; task accelerations ``a = a_ref + k_p e + k_d ė`` toward
 the IK reference (a_ref: the difference of consecutive reference velocities). The torso task is written in base_link
