@@ -57,7 +57,8 @@ def test_the_launch_leans_no_more_than_the_plan(trace):
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    # measured 16.3° (16.2° in flight; 18.7° while the plan leaned the torso 19°). It was < 15°
+    # measured 12.1° (5.0° in flight); 16.3° before the force-led WBC (16.2° in flight; 18.7° while
+    # the plan leaned the torso 19°). It was < 15°
     # (13.1°) while the IK corrected the torso in flight with k_R = 10; that correction asks for
     # momentum the robot does not have, and the landings with it failed under noise
     # (momentum_ik.config.CmikConfig.k_R_flight).

@@ -14,8 +14,8 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
    (``review.png``, ``review.json``). Default: ``case3``, the paper's three in-place jumps
-   with sensor noise on; ``--paper`` adds Cases 2 and 1 (Case 2's fourth jump falls; Case 1
-   stands again, but its torso passes the 30° bound of a landing).
+   with sensor noise on; ``--paper`` adds Cases 2 and 1 (Case 2's ninth jump, the first at
+   2.0 m/s, falls; Case 1 lands).
 
 Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
 robot ends standing in 1 and 2 and every jump of 3 and 4 landed.
