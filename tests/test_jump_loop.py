@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from kuavo_bringup.jump_loop import PHASES, JumpScenario, run_jumps
+from kuavo_description.model import tilt_deg
 
 pytestmark = pytest.mark.slow
 
@@ -43,8 +44,7 @@ def test_the_launch_leans_no_more_than_the_plan(trace):
     from cdm_planner.library import TrajectoryLibrary
 
     plan = TrajectoryLibrary.load().trajectory("in_place")
-    x, y = plan.q[:, 3], plan.q[:, 4]
-    plan_tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+    plan_tilt = tilt_deg(plan.q[:, 3:7])
     plan_launch_tilt = plan_tilt[plan.t <= plan.spec.launch_duration].max()  # 8.8°
     launch = trace.phase == PHASES.index("launch")
     assert launch.sum() > 300

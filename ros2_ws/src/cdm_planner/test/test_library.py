@@ -10,7 +10,7 @@ from cdm_planner.jumps import LIBRARY
 from cdm_planner.kinodynamic import GRAVITY, PlannerConfig
 from cdm_planner.library import INDEX_FILE, LibraryError, TrajectoryLibrary, source_library_dir
 from cdm_planner.verification import verify
-from kuavo_description.model import load_kuavo
+from kuavo_description.model import load_kuavo, tilt_deg
 
 CONFIG = PlannerConfig()
 RESIDUAL = 1e-6
@@ -76,9 +76,7 @@ def test_the_torso_stays_near_level(library, name, bound_deg):
     leaned the whole robot into the launch (19° in place, 49° at 1.0 m/s), which the IK and WBC
     do not follow. Measured with it: 8.8°, 10.2°, 17.7°."""
     tr = library.trajectory(name)
-    x, y = tr.q[:, 3], tr.q[:, 4]
-    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
-    assert tilt.max() <= bound_deg
+    assert tilt_deg(tr.q[:, 3:7]).max() <= bound_deg
 
 
 def test_index_records_what_the_arrays_show(library, kuavo):

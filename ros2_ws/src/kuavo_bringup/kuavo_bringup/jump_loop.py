@@ -35,7 +35,7 @@ from cdm_planner.online import place_in_world
 from cdm_planner.supervisor import PHASES, JumpRecord, JumpSupervisor
 from kuavo_bringup import outcome
 from kuavo_bringup.stand_loop import EstimatedState, make_sim
-from kuavo_description.model import KuavoModel, load_kuavo
+from kuavo_description.model import KuavoModel, load_kuavo, tilt_deg
 from kuavo_sim_bridge.simulation import Disturbance
 from momentum_ik.ik_controller import CentroidalIkController
 from momentum_ik.jump_stage import JumpIk
@@ -214,8 +214,7 @@ def run_jumps(
         truth = frame.truth
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
-        x, y, _, _ = truth.quat_WB_xyzw
-        rec["tilt"].append(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))))
+        rec["tilt"].append(tilt_deg(truth.quat_WB_xyzw))
         rec["phase"].append(PHASES.index(phase))
         rec["contact"].append(contact)
         heights = sim.data.site_xpos[kuavo.contact_site_ids][:, 2]

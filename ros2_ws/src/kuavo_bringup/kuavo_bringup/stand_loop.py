@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kuavo_description.model import KuavoModel, load_kuavo
+from kuavo_description.model import KuavoModel, load_kuavo, tilt_deg
 from kuavo_sim_bridge.config import NoiseConfig, SimConfig
 from kuavo_sim_bridge.estimator import BaseEstimator
 from kuavo_sim_bridge.simulation import Disturbance, KuavoSim, SensorFrame
@@ -170,8 +170,7 @@ def run_stand(scenario: StandScenario, kuavo: KuavoModel | None = None) -> Stand
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
         rec["base"].append(truth.p_W_base)
-        x, y, _z, _w = truth.quat_WB_xyzw
-        rec["tilt"].append(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))))
+        rec["tilt"].append(tilt_deg(truth.quat_WB_xyzw))
         rec["tau"].append(applied)
         rec["ik"].append(ik_done - started)
         rec["wbc"].append(wbc_done - ik_done)

@@ -232,6 +232,14 @@ class KuavoModel:
         return q
 
 
+def tilt_deg(quat_xyzw: np.ndarray) -> np.ndarray | float:
+    """Angle between the base's z axis and the world's vertical [deg], of (x, y, z, w)
+    quaternions (unit, broadcast over leading axes): cos θ = R_zz = 1 − 2(x² + y²)."""
+    quat = np.asarray(quat_xyzw, dtype=float)
+    x, y = quat[..., 0], quat[..., 1]
+    return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+
+
 def _quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz))

@@ -1,9 +1,10 @@
 """The loader API: one joint order, conversions, nominal posture, k_ξ."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
-from kuavo_description.model import load_kuavo
+from kuavo_description.model import load_kuavo, tilt_deg
 from kuavo_description.parameters import CONTACT_POINTS, KUAVO
 
 
@@ -56,3 +57,15 @@ def test_k_xi_is_loaded(kuavo):
 def test_unknown_keyframe_has_a_clear_error(kuavo):
     with pytest.raises(KeyError, match="keyframe 'crouch'"):
         kuavo.create_mj_data("crouch")
+
+
+def test_tilt_is_the_angle_of_the_base_z_axis_from_vertical():
+    """Oracle: Pinocchio's rotation matrix, θ = acos(R_zz); vectorised over quaternions."""
+    rng = np.random.default_rng(3)
+    quats = rng.normal(size=(50, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    expected = [np.degrees(np.arccos(pin.Quaternion(*q[[3, 0, 1, 2]]).matrix()[2, 2])) for q in quats]
+    np.testing.assert_allclose(tilt_deg(quats), expected, atol=1e-9)
+    assert tilt_deg([0.0, 0.0, 0.0, 1.0]) == 0.0
+    assert abs(tilt_deg([np.sin(np.radians(15.0)), 0.0, 0.0, np.cos(np.radians(15.0))]) - 30.0) < 1e-9
+    assert abs(tilt_deg([0.0, 0.0, np.sin(0.7), np.cos(0.7)])) < 1e-12  # yaw does not tilt
