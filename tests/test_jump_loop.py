@@ -91,6 +91,8 @@ def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):
     assert abs(jump["com_rise"] - (record.com_apex - record.com_height_before)) < 0.003
     assert abs(jump["foot_clearance"] - record.foot_clearance) < 1e-3
     assert jump["landed"] and summary["all_landed"] and not summary["fallen"] and summary["standing_still_at_end"]
+    assert record.landed and record.no_fall  # the same definition, from the trace
+    assert abs(jump["peak_tilt_deg"] - record.peak_tilt) < 0.1, (jump, record)
     assert abs(summary["peak_tilt_deg"] - trace.tilt_deg.max()) < 0.1
 
 

@@ -1,9 +1,10 @@
 """The paper's cases (Sec. IV) end to end in the in-process loop, from ``scenarios/*.yaml``.
 
-"Landed" (:class:`~kuavo_bringup.jump_loop.JumpRecord`): touched down and not fallen before
-the next jump starts (the run's fall detection: torso tilt over 60°, base below 0.30 m).
-The tests add what the issue asks of a landing: feet back on the ground, the torso within
-a stated tilt, and the robot standing still afterwards.
+"Landed" (:class:`~cdm_planner.supervisor.JumpRecord`, the issue's definition, as
+``./kuavo review`` applies it): touched down and not fallen before the next jump starts (the
+run's fall detection: torso tilt over 60°, base below 0.30 m), the torso's peak tilt from
+takeoff until then below ``outcome.LANDED_TILT`` (30°), both feet down; ``no_fall`` is the
+first part alone. The tests add standing still afterwards.
 
 Cases 3 and 1 pass. Case 2 does not yet: its ten jumps are a strict ``xfail`` test of the
 paper's claim, so the day it passes the suite says so (README, "The paper's cases"); its first
@@ -46,7 +47,7 @@ def case1():
 def test_case1_cdm_recovers_from_the_apex_torque(case1):
     """Fig. 5's draw (pitch +20 N·m for 0.1 s at the apex): down, up and standing still (it fell
     0.9 s after touchdown before the IK followed the measured configuration in landing)."""
-    assert case1.jumps[0].landed and not case1.fallen and standing_still(case1)
+    assert case1.jumps[0].no_fall and not case1.fallen and standing_still(case1)
 
 
 def test_case1_cdm_lands_the_apex_torque(case1):
@@ -61,25 +62,31 @@ def case2():
     return run_jumps(load_scenario("case2").scenario)
 
 
-def test_case2_lands_the_jumps_up_to_1_5_m_per_s(case2):
-    """Fig. 7's sequence (noise on, seed 0): the three jumps at 0.5 m/s, three at 1.0 and two at
-    1.5 land (before the force-led WBC the first at 1.0 m/s fell)."""
+def test_case2_lands_the_jumps_at_0_5_and_1_0_m_per_s(case2):
+    """Fig. 7's sequence (noise on, seed 0): the three jumps at 0.5 m/s and the three at 1.0 land
+    by the issue's definition (no fall, peak tilt after takeoff below 30°, feet down; before the
+    force-led WBC the first at 1.0 m/s fell), and the two at 1.5 m/s come down without a fall."""
     from cdm_planner.library import TrajectoryLibrary
 
     library = TrajectoryLibrary.load()
     commands = load_scenario("case2").scenario.jumps[:8]
     assert commands == ("forward_0.5",) * 3 + ("forward_1.0",) * 3 + ("forward_1.5",) * 2
     assert len(case2.jumps) >= 9
-    for jump, name in zip(case2.jumps[:8], commands, strict=True):
+    for n, (jump, name) in enumerate(zip(case2.jumps[:8], commands, strict=True)):
         plan = library.trajectory(name)
-        assert jump.landed, name
+        # measured peak tilts 21–28° at 0.5 and 1.0 m/s (seed 0; 31° in one 1.0 m/s jump of
+        # seeds 1–3), 41° at 1.5 m/s (37–54° over seeds 0–3)
+        assert jump.landed if n < 6 else jump.no_fall, (name, jump.peak_tilt)
         # measured 0.23–0.24 / 0.44 / 0.63–0.64 m of the plans' 0.246 / 0.495 / 0.746 m
         assert jump.distance > 0.75 * (plan.r[-1, 0] - plan.r[0, 0]), (name, jump.distance)
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="Case 2: the ninth jump, the first at 2.0 m/s, falls (its plan pitches the torso ±52°; README)",
+    reason=(
+        "Case 2: the 1.5 m/s jumps tilt 37–54° after takeoff (the landing bound is 30°) and the "
+        "first 2.0 m/s jump falls (README)"
+    ),
 )
-def test_case2_ten_forward_jumps_without_a_fall(case2):
+def test_case2_ten_forward_jumps_land(case2):
     assert len(case2.jumps) == 10 and all(j.landed for j in case2.jumps) and not case2.fallen

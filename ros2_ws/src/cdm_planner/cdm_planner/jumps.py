@@ -24,6 +24,13 @@ class JumpSpec:
         flight_duration: [s].
         horizon: whole trajectory [s] (Table II: 2 s).
         dt: knot spacing [s] (Table II: 50 ms).
+        max_tilt_deg: bound on the torso's tilt from vertical at every knot [deg] (None: only
+            Eq. (7)'s orientation cost, ``PlannerConfig.w_orientation``, keeps it level).
+        sagittal: keep the motion in the sagittal plane: the base on y = 0 without roll or
+            yaw, the legs mirror images (equal joint angles: the right hip's yaw and roll axes
+            are mirrored).
+            The problem is symmetric, but with the tilt bound active IPOPT found asymmetric
+            optima (forward_2.0: hips yawed ±0.6 rad, the base rolled 17° and yawed 33°).
     """
 
     name: str
@@ -33,11 +40,15 @@ class JumpSpec:
     flight_duration: float = 0.3
     horizon: float = 2.0
     dt: float = 0.05
+    max_tilt_deg: float | None = None
+    sagittal: bool = False
 
     def __post_init__(self) -> None:
         values = [self.takeoff_velocity_x, self.launch_duration, self.flight_duration, self.horizon, self.dt]
         if not all(np.isfinite(values)):
             raise ValueError(f"jump {self.name}: non-finite values")
+        if self.max_tilt_deg is not None and not 0.0 < self.max_tilt_deg < 90.0:
+            raise ValueError(f"jump {self.name}: max_tilt_deg must be in (0, 90), got {self.max_tilt_deg}")
         if self.launch_duration + self.flight_duration >= self.horizon:
             raise ValueError(f"jump {self.name}: launch + flight must leave time to land within the horizon")
 
@@ -76,5 +87,13 @@ class JumpSpec:
 
 
 IN_PLACE = JumpSpec("in_place", takeoff_velocity_x=0.0, apex_rise=0.10, flight_duration=0.3)
-FORWARD = tuple(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5, 2.0))
+FORWARD = (
+    *(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5)),
+    # With the 0.3 s flight and the orientation cost alone, the 2.0 m/s plan pitched the torso
+    # −52° … +56° (takeoff momentum −5.1 N·m·s, 1 cm of foot clearance), a launch the robot
+    # tipped over in. With a 30° bound a 0.3 s flight did not converge in IPOPT's 3000
+    # iterations (sagittal or not); 0.35 s converged only to asymmetric plans or, sagittal,
+    # from a warm start at twice the cost; 0.4 s converges sagittal from a cold start.
+    JumpSpec("forward_2.0", takeoff_velocity_x=2.0, flight_duration=0.4, max_tilt_deg=30.0, sagittal=True),
+)
 LIBRARY = (IN_PLACE, *FORWARD)

@@ -17,6 +17,11 @@ Constraints:
 * (6d) β ≥ 0, β = 0 in flight and at the takeoff knot (its force would act over the
   first flight interval, :meth:`JumpSpec.pushing`); (6e) ‖f^i‖ ≤ f_max S^i, f_max = 2000 N;
 * joint position limits (Table I);
+* where the jump sets one (:attr:`JumpSpec.max_tilt_deg`), a bound θ on the torso's tilt
+  from vertical: x² + y² ≤ sin²(θ/2) on the quaternion (cos tilt = 1 − 2(x² + y²));
+* where the jump asks for it (:attr:`JumpSpec.sagittal`), motion in the sagittal plane: base
+  y = 0, quaternion x = z = 0 (pitch only), the left joints = the right ones (the right hip's
+  yaw and roll axes are mirrored), at the knots the boundary conditions do not already fix;
 * joint torques within a fraction of Table I's peak torques (the paper's "within the
   hardware capabilities"): |τ_j(q_k, q̇_k, q̈_k, f_k)| ≤ c τ_max,j with τ from the
   symbolic inverse dynamics (RNEA with the contact forces) and q̈_k = (q̇_{k+1} − q̇_k)/Δt
@@ -90,8 +95,8 @@ class PlannerConfig:
             the launch's 12 m/s² and Table II's 50 ms: the Euler plans reached their takeoff
             velocity (1.22 m/s in the in-place jump) on a 3.8 cm stroke that needs ≈ 19 m/s²,
             and the robot, pushing at the planned forces, took off at ≈ 0.8 m/s.
-        max_iter, tol: IPOPT options. The cold solve of forward_2.0 takes 1336 iterations
-            (trapezoidal integration; 500 sufficed with Euler).
+        max_iter, tol: IPOPT options. The cold solve of forward_2.0 takes 1054 iterations
+            (its tilt bound, sagittal, 0.4 s flight; 920 without those, 500 with Euler).
         warm_max_iter: IPOPT's iteration cap from a warm start. Warm starts that work converge
             in 7–20 iterations; between the fast library entries (1.6–1.9 m/s) they did not
             converge in 500 (≈ 2 min), where a cold start converged in 144–223 (1.6, 1.75 m/s),
@@ -199,7 +204,7 @@ class KinodynamicPlanner:
 
     def _key(self, spec: JumpSpec, mode: str) -> tuple:
         schedule = (spec.n_intervals, spec.dt, tuple(spec.stance().tolist()), spec.takeoff_knot)
-        return (*schedule, spec.apex_rise is None, mode)
+        return (*schedule, spec.apex_rise is None, spec.max_tilt_deg, spec.sagittal, mode)
 
     def _problem(self, spec: JumpSpec, mode: str) -> _Problem:
         key = self._key(spec, mode)
@@ -263,6 +268,12 @@ class KinodynamicPlanner:
                     else:
                         opti.subject_to(ca.sumsqr(rho[i] - prev) <= c.swing_step**2)  # (5d)
             opti.subject_to(opti.bounded(kuavo.position_lower, q[joints], kuavo.position_upper))
+            if spec.max_tilt_deg is not None:
+                opti.subject_to(q[3] ** 2 + q[4] ** 2 <= math.sin(math.radians(spec.max_tilt_deg) / 2) ** 2)
+            if spec.sagittal and k > 0:  # k = 0 is q* (symmetric); q̇ follows from the integration
+                opti.subject_to(ca.vertcat(q[1], q[3], q[5]) == 0.0)
+                if k < N:  # the joints at N are q*
+                    opti.subject_to(q[joints[:5]] == q[joints[5:]])  # the right yaw and roll axes are mirrored
             qdd = (V[:, k + 1] - v) / dt if k < N else ca.DM.zeros(nv)
             tau = sym.inverse_dynamics(q, v, qdd, ca.horzcat(*f))[kuavo.pin_v_index] / tau_max
             opti.subject_to(opti.bounded(-c.torque_fraction, tau, c.torque_fraction))

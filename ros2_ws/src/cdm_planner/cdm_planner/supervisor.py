@@ -40,7 +40,9 @@ class JumpRecord:
     com_apex: float = float("nan")
     foot_clearance: float = 0.0
     distance: float = 0.0
-    landed: bool = False  # touched down and not fallen before the next jump starts (or the run ends)
+    peak_tilt: float = float("nan")  # [deg] torso tilt from takeoff until the next jump starts (or the run ends)
+    no_fall: bool = False  # touched down and not fallen before the next jump starts (or the run ends)
+    landed: bool = False  # no fall, peak tilt below the landing bound, both feet down at the end
 
 
 @dataclass(frozen=True)

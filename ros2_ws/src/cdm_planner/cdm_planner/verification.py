@@ -41,6 +41,8 @@ class Verification:
         joint_limit: worst joint-limit violation [rad].
         torque_ratio: max |τ| / τ_max over joints and knots (Pinocchio inverse dynamics).
         quaternion_norm: max | ‖quat‖ − 1 |.
+        tilt: the torso's largest tilt from vertical, acos R_zz with Pinocchio's rotation [deg]
+            (bounded by :attr:`JumpSpec.max_tilt_deg` where the jump sets one).
         takeoff_velocity_error: |ṙ_x(takeoff) − target| [m/s].
         apex_rise_error: |apex rise − target| [m] (0 when the jump has no apex target).
     """
@@ -62,6 +64,7 @@ class Verification:
     joint_limit: float
     torque_ratio: float
     quaternion_norm: float
+    tilt: float
     takeoff_velocity_error: float
     apex_rise_error: float
 
@@ -127,6 +130,7 @@ def verify(trajectory: Trajectory, kuavo: KuavoModel, config: PlannerConfig) -> 
         joint_limit=float(joint_limit),
         torque_ratio=float(torques.peak_ratio.max()),
         quaternion_norm=float(np.abs(np.linalg.norm(tr.q[:, 3:7], axis=1) - 1.0).max()),
+        tilt=float(np.degrees(np.arccos(np.clip(_rotations(tr.q)[:, 2, 2], -1.0, 1.0))).max()),
         takeoff_velocity_error=float(abs(tr.rd[k, 0] - spec.takeoff_velocity_x)),
         apex_rise_error=float(apex_error),
     )
@@ -135,7 +139,7 @@ def verify(trajectory: Trajectory, kuavo: KuavoModel, config: PlannerConfig) -> 
 def _configuration_residual(tr: Trajectory, kuavo: KuavoModel, scheme: str, dt: float) -> float:
     """The planner's configuration update, evaluated with numpy on the solution."""
     q, v = tr.q, tr.v
-    R = np.array([pin.Quaternion(qk[6], *qk[3:6]).toRotationMatrix() for qk in q])
+    R = _rotations(q)
     v_W = np.einsum("kij,kj->ki", R, v[:, 0:3])
     omega, rates = v[:, 3:6], v[:, kuavo.pin_v_index]
     if scheme == "trapezoidal":
@@ -151,3 +155,8 @@ def _configuration_residual(tr: Trajectory, kuavo: KuavoModel, scheme: str, dt: 
     nxt = quat_mul_xyzw(q[:-1, 3:7], step)
     nxt /= np.linalg.norm(nxt, axis=1, keepdims=True)
     return float(max(worst, np.abs(q[1:, 3:7] - nxt).max()))
+
+
+def _rotations(q: np.ndarray) -> np.ndarray:
+    """R_WB per knot from the (x, y, z, w) quaternions, with Pinocchio."""
+    return np.array([pin.Quaternion(qk[6], *qk[3:6]).toRotationMatrix() for qk in q])

@@ -28,6 +28,8 @@ entries:
     flight_duration: 0.3
     horizon: 2.0
     dt: 0.05
+    max_tilt_deg: null
+    sagittal: false
   file: in_place.npz
   sha256: 1a5c41a2e2cf8b4fc3beba569fa92195b8c332c11c9c12223f2d81aa877496b5
   solver:
@@ -89,6 +91,8 @@ entries:
     flight_duration: 0.3
     horizon: 2.0
     dt: 0.05
+    max_tilt_deg: null
+    sagittal: false
   file: forward_0.5.npz
   sha256: 957ae37d79c4aa0bd8f849b68bed34a5037eba2a7abd203175a18b9aba2d5435
   solver:
@@ -150,6 +154,8 @@ entries:
     flight_duration: 0.3
     horizon: 2.0
     dt: 0.05
+    max_tilt_deg: null
+    sagittal: false
   file: forward_1.0.npz
   sha256: e9adb5b0895c584b5fa16335f90a3bbb660e04877964fb02766fc854a17fd3a6
   solver:
@@ -211,6 +217,8 @@ entries:
     flight_duration: 0.3
     horizon: 2.0
     dt: 0.05
+    max_tilt_deg: null
+    sagittal: false
   file: forward_1.5.npz
   sha256: f9020d6307d4fe903f4a3847bedc1edae64cba7ce32ef1f59fb9171e64ec5713
   solver:
@@ -269,59 +277,62 @@ entries:
     takeoff_velocity_x: 2.0
     apex_rise: null
     launch_duration: 0.7
-    flight_duration: 0.3
+    flight_duration: 0.4
     horizon: 2.0
     dt: 0.05
+    max_tilt_deg: 30.0
+    sagittal: true
   file: forward_2.0.npz
-  sha256: 683e2da00fd95a136020fe6d3fa15864486dcd7a847b98a674a5e988a6219cb0
+  sha256: ce9ab42d0e08d3fc5014d1f0d2cdcce1b8833751f44f4baaf491d5c11a697d7c
   solver:
     status: Solve_Succeeded
-    iterations: 920
-    wall_time_s: 116.562
-    cost: 4048.945361545646
+    iterations: 1054
+    wall_time_s: 288.373
+    cost: 2842.273817094367
   torque_peak_ratio:
-    l_hip_yaw: 0.4399
-    l_hip_roll: 0.9
-    l_hip_pitch: 0.9
+    l_hip_yaw: 0.0187
+    l_hip_roll: 0.0269
+    l_hip_pitch: 0.5344
     l_knee_pitch: 0.9
-    l_ankle_pitch: 0.6441
-    r_hip_yaw: 0.4348
-    r_hip_roll: 0.4689
-    r_hip_pitch: 0.9
+    l_ankle_pitch: 0.5469
+    r_hip_yaw: 0.0187
+    r_hip_roll: 0.0269
+    r_hip_pitch: 0.5344
     r_knee_pitch: 0.9
-    r_ankle_pitch: 0.5721
+    r_ankle_pitch: 0.5469
   verification:
-    linear_dynamics: 2.27e-13
-    angular_dynamics: 5.68e-14
-    integration: 3.11e-15
-    configuration: 2.13e-14
-    momentum: 5.68e-14
-    com: 1.98e-14
-    contact_points: 1.23e-12
-    stance_slip: 9.82e-14
-    flight_force: 3.5e-13
+    linear_dynamics: 2.84e-13
+    angular_dynamics: 5.86e-14
+    integration: 2.21e-14
+    configuration: 8.06e-14
+    momentum: 6.82e-13
+    com: 3.84e-14
+    contact_points: 7.23e-12
+    stance_slip: 4.09e-12
+    flight_force: 3.61e-12
     pyramid: 0.0
     friction: 8.46e-06
     beta_negative: 3.38e-06
-    force_limit: -1410.0
+    force_limit: -1520.0
     xi_margin: 1.25e-08
     joint_limit: 2.09e-08
     torque_ratio: 0.9
-    quaternion_norm: 1.3e-14
-    takeoff_velocity_error: 3.55e-15
+    quaternion_norm: 8.04e-14
+    tilt: 30.0
+    takeoff_velocity_error: 3.18e-14
     apex_rise_error: 0.0
   base_wrench_max:
-  - 543.639
-  - 472.929
-  - 457.213
-  - 202.043
-  - 129.488
-  - 29.096
+  - 742.892
+  - 0.0
+  - 866.261
+  - 0.0
+  - 101.432
+  - 0.0
   targets:
     takeoff_velocity_x: 2.0
-    takeoff_velocity_z: 1.441566
-    apex_rise: -0.005956
-    peak_com_rise: 0.022744
-    foot_clearance: 0.010523
-    flight_distance: 0.598
-    final_x: 0.897469
+    takeoff_velocity_z: 1.952929
+    apex_rise: 0.143679
+    peak_com_rise: 0.144856
+    foot_clearance: 0.129244
+    flight_distance: 0.801337
+    final_x: 1.165585

@@ -71,12 +71,83 @@ def test_the_takeoff_velocity_is_the_ballistic_one(library, name):
 
 
 @pytest.mark.parametrize(("name", "bound_deg"), [("in_place", 10.0), ("forward_0.5", 20.0), ("forward_1.0", 20.0)])
-def test_the_torso_stays_near_level(library, name, bound_deg):
+def test_the_torso_stays_near_level(library, kuavo, name, bound_deg):
     """Eq. (7)'s posture term on the torso orientation (``w_orientation``): without it the plans
     leaned the whole robot into the launch (19° in place, 49° at 1.0 m/s), which the IK and WBC
     do not follow. Measured with it: 8.8°, 10.2°, 17.7°."""
     tr = library.trajectory(name)
     assert tilt_deg(tr.q[:, 3:7]).max() <= bound_deg
+    assert abs(verify(tr, kuavo, CONFIG).tilt - tilt_deg(tr.q[:, 3:7]).max()) < 1e-9
+
+
+@pytest.mark.parametrize("name", [s.name for s in LIBRARY if s.max_tilt_deg is not None])
+def test_the_tilt_bound_holds(library, kuavo, name):
+    """:attr:`JumpSpec.max_tilt_deg`, a hard bound where the orientation cost alone let the torso
+    swing (forward_2.0: −52° … +56°); the bound is active, so the plan reaches it."""
+    tr = library.trajectory(name)
+    tilt = verify(tr, kuavo, CONFIG).tilt
+    # to IPOPT's bound relaxation (measured 2.3e-6° over for forward_2.0)
+    assert tr.spec.max_tilt_deg - 0.5 <= tilt <= tr.spec.max_tilt_deg + 1e-4
+
+
+@pytest.mark.parametrize("name", [s.name for s in LIBRARY if s.sagittal])
+def test_a_sagittal_jump_stays_in_the_plane(library, kuavo, name):
+    """:attr:`JumpSpec.sagittal`: base on y = 0 without roll or yaw, CoM and contact points
+    mirrored about the x-z plane (Pinocchio's kinematics, not the NLP's)."""
+    import pinocchio as pin
+
+    tr = library.trajectory(name)
+    x, z = tr.q[:, 3], tr.q[:, 5]
+    assert np.abs(tr.q[:, 1]).max() < 1e-9 and np.abs(x).max() < 1e-9 and np.abs(z).max() < 1e-9
+    j = kuavo.pin_q_index
+    np.testing.assert_allclose(tr.q[:, j[:5]], tr.q[:, j[5:]], atol=1e-9)
+    data = kuavo.create_pin_data()
+    for q in tr.q[::5]:
+        pin.framesForwardKinematics(kuavo.pin_model, data, q)
+        left, right = (
+            np.array([data.oMf[int(i)].translation for i in ids])
+            for ids in np.split(np.array(kuavo.contact_frame_ids), 2)
+        )
+        np.testing.assert_allclose(left * [1, -1, 1], right, atol=1e-9)
+        assert abs(pin.centerOfMass(kuavo.pin_model, data, q)[1]) < 1e-9
+
+
+def test_only_re_solves_the_named_entries(tmp_path):
+    """``./kuavo plan-library --only NAME``: the other entries' files and rows stay as they were."""
+    from cdm_planner import library as lib_module
+
+    lib = copy_library(tmp_path)
+    before = {p.name: p.read_bytes() for p in lib.glob("*.npz")}
+    stored = TrajectoryLibrary.load(lib)
+    name = LIBRARY[1].name
+
+    class Replay:  # stands in for IPOPT: returns the stored solution
+        config = CONFIG
+        kuavo = load_kuavo()
+
+        def solve(self, spec):
+            assert spec.name == name
+            return stored.trajectory(name)
+
+    lib_module.generate(LIBRARY, lib, planner=Replay(), plots=False, log=lambda _: None, only=(name,))
+    after = TrajectoryLibrary.load(lib)
+    assert after.names == stored.names
+    for entry in after.entries:
+        if entry.spec.name == name:  # re-written (the archive's time stamps differ), same arrays
+            np.testing.assert_array_equal(after.trajectory(name).q, stored.trajectory(name).q)
+        else:
+            assert (lib / entry.file).read_bytes() == before[entry.file]
+            assert entry.sha256 == stored.entry(entry.spec.name).sha256
+    with pytest.raises(LibraryError, match="no library jump named nope"):
+        lib_module.generate(LIBRARY, lib, planner=Replay(), plots=False, only=("nope",))
+
+
+def test_a_jump_spec_refuses_a_bad_tilt_bound():
+    from cdm_planner.jumps import JumpSpec
+
+    for bad in (0.0, -5.0, 90.0, 120.0):
+        with pytest.raises(ValueError, match="max_tilt_deg"):
+            JumpSpec("bad", max_tilt_deg=bad)
 
 
 def test_index_records_what_the_arrays_show(library, kuavo):

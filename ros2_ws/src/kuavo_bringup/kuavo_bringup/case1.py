@@ -73,7 +73,7 @@ def run_one(args: tuple[Draw, str, float]) -> dict:
     started = time.perf_counter()
     trace = run_jumps(JumpScenario(jumps=("in_place",), inertia_model=model, disturbances=disturbances, rest=SETTLE))
     jump = trace.jumps[0]
-    recovered = bool(jump.landed and not trace.fallen and standing_still(trace))
+    recovered = bool(jump.no_fall and not trace.fallen and standing_still(trace))
     peak_tilt = float(trace.tilt_deg.max())
     return {
         "model": model,
