@@ -241,7 +241,8 @@ def run_jumps(
             record.foot_clearance = float(np.array(rec["sole"])[air].min(axis=1).max())
         # The definition of landed (as ``./kuavo review`` applies it to a bag): touched
         # down and still up when the next jump starts (or the run ends), the torso's peak tilt
-        # from takeoff until then below outcome.LANDED_TILT, both feet down at the end.
+        # from takeoff until then below outcome.LANDED_TILT, both feet down at the end (the
+        # review, which has no plan start times, ends the window at the next takeoff).
         until = supervisor.records[n + 1].t_start if n + 1 < len(supervisor.records) else np.inf
         done = (t_arr >= record.t_start) & (t_arr < until)
         if done.any():

@@ -175,7 +175,8 @@ class WbcConfig:
             the forces: at 1.0 m/s the QP pushed 62 N forward per point where the MPC planned
             100 N, and the robot left at 0.81 m/s and −0.02 N·m·s of pitch momentum (plan: 1.0 m/s,
             −1.49 N·m·s) and fell. Force-led (10, 0.1, 0.1): 0.88–0.90 m/s and −0.7 to −1.0 N·m·s;
-            Case 2 lands its first eight jumps (was three).
+            Case 2's first eight jumps come down without a fall (was three), six of them
+            within the 30° landing tilt.
         w_torso_flight, w_joint_flight: the same in flight, where the swing feet's task
             (``w_foot``) leads: angular momentum is conserved, and the torso and feet tasks
             cannot both be met. With (10, 1) Case 2 landed 3 of its jumps, with (0.1, 0.1) 8;
