@@ -14,7 +14,8 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
    (``review.png``, ``review.json``). Default: ``case3``, the paper's three in-place jumps
-   with sensor noise on; ``--paper`` adds Cases 2 and 1 (Case 2's ninth jump, the first at
+   with sensor noise on; ``--paper`` adds Cases 2 and 1 (Case 2 lands its six jumps at 0.5
+   and 1.0 m/s, its 1.5 m/s jumps tilt past the 30° bound and its ninth, the first at
    2.0 m/s, falls; Case 1 lands).
 
 Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
