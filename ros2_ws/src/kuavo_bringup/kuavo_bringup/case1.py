@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kuavo_bringup.outcome import LANDED_TILT
+from kuavo_bringup.outcome import LANDED_TILT, landed
 
 SETTLE = 1.0
 """Standing time after the plan's end [s]: a robot still creeping over its toes 0.3 s after
@@ -82,7 +82,7 @@ def run_one(args: tuple[Draw, str, float]) -> dict:
         "axis": d.axis,
         "sign": d.sign,
         "onset": d.onset,
-        "landed": recovered and peak_tilt < LANDED_TILT,
+        "landed": landed(recovered, peak_tilt, feet_down=True),  # recovered: standing, both feet down
         "recovered": recovered,
         "fall_reason": trace.reason,
         "max_tilt_deg": peak_tilt,

@@ -232,13 +232,13 @@ def run_jumps(
         recorder.close()
     com = np.array(rec["com"])
     t_arr = np.array(rec["t"])
-    tilt, contact = np.array(rec["tilt"]), np.array(rec["contact"])
+    tilt, contact, sole = np.array(rec["tilt"]), np.array(rec["contact"]), np.array(rec["sole"])
     fall_time = float(t_arr[-1]) if fallen is not None else np.inf
     for n, record in enumerate(supervisor.records):
         air = (t_arr >= (record.takeoff or np.inf)) & (t_arr <= (record.touchdown or -np.inf))
         if air.any():
             record.com_apex = float(com[air, 2].max())
-            record.foot_clearance = float(np.array(rec["sole"])[air].min(axis=1).max())
+            record.foot_clearance = float(sole[air].min(axis=1).max())
         # The definition of landed (as ``./kuavo review`` applies it to a bag): touched
         # down and still up when the next jump starts (or the run ends), the torso's peak tilt
         # from takeoff until then below outcome.LANDED_TILT, both feet down at the end (the
@@ -252,14 +252,14 @@ def run_jumps(
             record.peak_tilt = float(tilt[after].max())
         record.no_fall = record.touchdown is not None and (fallen is None or fall_time > until)
         feet_down = done.any() and bool(contact[np.flatnonzero(done)[-1]].all())
-        record.landed = record.no_fall and record.peak_tilt < outcome.LANDED_TILT and feet_down
+        record.landed = outcome.landed(record.no_fall, record.peak_tilt, feet_down)
     return JumpTrace(
         t=t_arr,
         p_W_com=com,
         tilt_deg=tilt,
         phase=np.array(rec["phase"]),
         contact=contact,
-        sole_height=np.array(rec["sole"]),
+        sole_height=sole,
         tau=np.array(rec["tau"]),
         jumps=supervisor.records,
         fallen=fallen is not None,

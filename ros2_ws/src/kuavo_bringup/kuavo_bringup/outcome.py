@@ -19,3 +19,9 @@ def standing_still(t: np.ndarray, speed: np.ndarray, contact: np.ndarray) -> boo
     stays below ``STILL_SPEED`` and every foot of ``contact`` (n, feet) is down."""
     last = np.asarray(t) >= t[-1] - STILL_WINDOW
     return bool(np.asarray(speed)[last].max() < STILL_SPEED and np.asarray(contact)[last].all())
+
+
+def landed(no_fall: bool, peak_tilt: float, feet_down: bool) -> bool:
+    """The issue's landing: no fall, the peak torso tilt [deg] below ``LANDED_TILT`` (NaN:
+    never measured, not landed), and both feet down."""
+    return bool(no_fall and peak_tilt < LANDED_TILT and feet_down)

@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from kuavo_bringup import bag_io
 from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, standing_still
+from kuavo_bringup.outcome import landed as outcome_landed
 from kuavo_description.model import KuavoModel, load_kuavo
 from kuavo_description.state_codec import configuration, stamp_ns
 
@@ -166,8 +167,8 @@ def detect_jumps(s: RunSeries) -> list[JumpSummary]:
         touchdown = float(s.t[b]) if b < len(s.t) else None
         window = slice(a, until)
         peak_tilt = float(s.tilt_deg[window].max())
-        landed = touchdown is not None and not fallen[window].any() and peak_tilt < LANDED_TILT
-        landed = landed and bool(s.contact[until - 1].all())
+        no_fall = touchdown is not None and not fallen[window].any()
+        landed = outcome_landed(no_fall, peak_tilt, bool(s.contact[until - 1].all()))
         jumps.append(
             JumpSummary(
                 index=j,
