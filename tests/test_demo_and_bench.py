@@ -45,6 +45,32 @@ def test_demo_program(tmp_path):
     assert "ALL OK" in result.stdout and str(run) in result.stdout
 
 
+def test_a_failed_graph_part_says_why(capsys):
+    from types import SimpleNamespace
+
+    from kuavo_bringup.demo import report_graph_failure
+
+    r = SimpleNamespace(
+        exit_codes={"sim_node": 0, "wbc_node": -15},
+        output={
+            "sim_node": ["fine"],
+            "wbc_node": ["WBC ready", "[graph_runner] still running 10 s later: sent SIGTERM"],
+        },
+        sim_summary={"fallen": False},
+    )
+    reviewed = {
+        "standing_still_at_end": False,
+        "bounds": {"still_speed_mps": 0.05},
+        "end_state": {"max_com_speed_mps": 0.21, "feet_down": {"left": True, "right": False}},
+    }
+    report_graph_failure(r, reviewed, ok=False)
+    said = capsys.readouterr().out
+    assert "wbc_node exited with -15" in said and "sent SIGTERM" in said and "sim_node" not in said
+    assert "does not end standing still" in said and "0.21" in said and "'right': False" in said
+    report_graph_failure(r, reviewed, ok=True)
+    assert capsys.readouterr().out == ""
+
+
 def test_review_program_rejects_a_path_without_bags(tmp_path):
     result = subprocess.run(
         [str(REPO_ROOT / "kuavo"), "review", str(tmp_path)], capture_output=True, text=True, timeout=120

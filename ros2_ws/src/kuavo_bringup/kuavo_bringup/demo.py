@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kuavo_bringup.outcome import STILL_WINDOW
 from kuavo_description.model import load_kuavo
 from kuavo_sim_bridge.drop_test import DropTrace, render_keyframes, simulate_drop
 
@@ -116,6 +117,25 @@ def run_drop(out: Path, duration: float = 4.0, drop_height: float = 0.05, render
     return summary
 
 
+def report_graph_failure(r, reviewed: dict, ok: bool) -> None:
+    """Say why a node-graph part failed: the nodes that exited non-zero (with the end of their
+    output), the sim's fall, the review's verdict at the end of the bag."""
+    if ok:
+        return
+    for name, rc in r.exit_codes.items():
+        if rc != 0:
+            tail = "\n".join(f"[demo]     {line}" for line in r.output.get(name, [])[-15:])
+            print(f"[demo]   {name} exited with {rc}; its last output:\n{tail}")
+    if r.sim_summary.get("fallen", True):
+        print(f"[demo]   the sim reports a fall: {r.sim_summary.get('fall_reason') or 'no sim summary'}")
+    if not reviewed["standing_still_at_end"]:
+        bound = reviewed["bounds"]["still_speed_mps"]
+        print(
+            f"[demo]   the bag does not end standing still (CoM speed below {bound} m/s and both feet down "
+            f"over the last {STILL_WINDOW} s): {reviewed['end_state']}"
+        )
+
+
 def run_graph_part(out: Path, duration: float = 3.0) -> dict:
     """Part 2: the WBC node graph stands through a 50 N push; the bag is reviewed."""
     from kuavo_bringup import bag_io
@@ -139,6 +159,7 @@ def run_graph_part(out: Path, duration: float = 3.0) -> dict:
     reviewed = review(r.bag, quiet=True)[str(r.bag)]
     ok = processes_ok and not s.get("fallen", True) and reviewed["standing_still_at_end"]
     print(f"[demo] {'STANDING' if ok else 'NOT STANDING'} after the push")
+    report_graph_failure(r, reviewed, ok)
     return {"scenario": "stand-graph", "ok": ok, "wall_s": r.wall_time, "rtf": s.get("rtf"), "review": reviewed}
 
 
@@ -173,6 +194,7 @@ def run_jump_graph_part(out: Path) -> dict:
     landed = sum(j["landed"] for j in reviewed["jumps"])
     ok = processes_ok and not s.get("fallen", True) and landed == n and reviewed["standing_still_at_end"]
     print(f"[demo] jump graph: {landed}/{n} jumps landed, {'LANDED' if ok else 'FAILED'}; review: {out / 'review.png'}")
+    report_graph_failure(r, reviewed, ok)
     return {
         "scenario": "jump-graph",
         "ok": ok,

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from kuavo_bringup import bag_io
-from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, standing_still
+from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, STILL_WINDOW, standing_still
 from kuavo_bringup.outcome import landed as outcome_landed
 from kuavo_description.model import KuavoModel, load_kuavo
 from kuavo_description.state_codec import configuration, stamp_ns
@@ -187,13 +187,19 @@ def detect_jumps(s: RunSeries) -> list[JumpSummary]:
 
 def summarize(s: RunSeries, jumps: list[JumpSummary]) -> dict:
     fallen = bool(((s.tilt_deg > FALL_TILT) | (s.base_height < FALL_HEIGHT)).any())
-    still = standing_still(s.t, np.linalg.norm(s.v_W_com, axis=1), s.contact)
+    speed = np.linalg.norm(s.v_W_com, axis=1)
+    still = standing_still(s.t, speed, s.contact)
+    end = s.t >= s.t[-1] - STILL_WINDOW
     summary = {
         "duration_s": float(s.t[-1] - s.t[0]),
         "jumps": [asdict(j) for j in jumps],
         "all_landed": bool(jumps) and all(j.landed for j in jumps),
         "fallen": fallen,
         "standing_still_at_end": still,
+        "end_state": {  # over the last STILL_WINDOW: what standing_still_at_end judged
+            "max_com_speed_mps": float(speed[end].max()),
+            "feet_down": {"left": bool(s.contact[end, 0].all()), "right": bool(s.contact[end, 1].all())},
+        },
         "peak_tilt_deg": float(s.tilt_deg.max()),
         "bounds": {"landed_tilt_deg": LANDED_TILT, "still_speed_mps": STILL_SPEED, "contact_force_N": CONTACT_FORCE},
     }

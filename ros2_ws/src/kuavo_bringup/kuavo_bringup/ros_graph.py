@@ -231,18 +231,20 @@ class Graph:
         return {n: p.returncode for n, p in self.processes.items()}
 
     def _stop_group(self, names: list[str], timeout: float) -> None:
-        procs = [self.processes[n] for n in names]
-        for proc in procs:
+        procs = {n: self.processes[n] for n in names}
+        for proc in procs.values():
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
         for sig, wait in ((signal.SIGTERM, timeout), (signal.SIGKILL, 5.0)):
             deadline = time.monotonic() + wait
-            while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            while any(p.poll() is None for p in procs.values()) and time.monotonic() < deadline:
                 time.sleep(0.05)
-            for proc in procs:
+            for name, proc in procs.items():
                 if proc.poll() is None:
+                    # In the node's own output, so a failure report that shows its tail says so.
+                    self.output[name].append(f"[graph_runner] still running {wait:.0f} s later: sent {sig.name}")
                     proc.send_signal(sig)
-        for proc in procs:
+        for proc in procs.values():
             proc.wait()
 
     def __enter__(self) -> Graph:
