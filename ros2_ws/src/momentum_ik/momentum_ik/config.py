@@ -181,6 +181,21 @@ class WbcConfig:
             (``w_foot``) leads: angular momentum is conserved, and the torso and feet tasks
             cannot both be met. With (10, 1) Case 2 landed 3 of its jumps, with (0.1, 0.1) 8;
             Case 1 at 20 and 30 N·m (30 draws each) landed the same with torso 1 as with 0.1.
+            This is the forward jumps' flight: their feet must swing ahead of the CoM to stop it.
+        w_torso_flight_in_place: the torso's weight in flight when the CoM's horizontal speed
+            is below ``in_place_speed`` (the in-place jumps): the feet land under the CoM in
+            any posture, and what a disturbance in flight puts at risk is the torso's tilt.
+            Case 1 (20 N·m, draws 0–29, with ``w_torso_landing`` 10): 30/30 landed with 10,
+            25/30 with 0.1 (the backward pitches came down at 38–44°); torso-led flight in the
+            forward jumps of Case 2 (10) let the first 1.0 m/s jump fall.
+        in_place_speed: that bound [m/s]; the slowest forward jump, 0.5 m/s, flies at ≈ 0.45.
+        w_torso_landing: the torso's weight in the landing's force-led stance (the reference
+            says it is the landing's, :attr:`~momentum_ik.wbc.WbcReference.landing`); the
+            launch keeps ``w_torso_plan``. Stopping the torso's rotation after touchdown: with
+            10, and ``w_torso_flight_in_place`` 10, Case 3's peak tilt fell from 12–14° to
+            7–10° (seeds 0–3) and Case 2's 0.5 and 1.0 m/s jumps' from 20–31° to 17–27°;
+            with 10 in the launch too (``w_torso_plan``) the 1.0 m/s jumps left short and
+            tilted 32–55°.
         kp_torso_position: [1/s²].
         kd_torso_position: [1/s].
         kp_torso_orientation: [1/s²].
@@ -216,6 +231,9 @@ class WbcConfig:
     w_joint_plan: float = 0.1
     w_torso_flight: float = 0.1
     w_joint_flight: float = 0.1
+    w_torso_flight_in_place: float = 10.0
+    in_place_speed: float = 0.25
+    w_torso_landing: float = 10.0
     w_angular_momentum: float = 0.0
     w_contact_soft: float = 1e4
     kp_angular_momentum: float = 20.0

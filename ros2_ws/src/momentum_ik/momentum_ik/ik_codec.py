@@ -14,7 +14,9 @@ tick the reference answers, ``header.frame_id`` = ``odom;version=2``:
 * optional ``force/<point>/x|y|z``: the MPC's contact force for the WBC to track, in odom
   [N] (position); present only when the WBC should track it;
 * optional ``momentum/x|y|z``: the centroidal angular momentum for the WBC to track
-  [N·m·s] (position); present only when the WBC should track it.
+  [N·m·s] (position); present only when the WBC should track it;
+* optional ``phase/landing``: position 1.0 when the reference is the landing phase's (the
+  WBC weighs its torso task for it); absent otherwise.
 
 Velocity and effort are 0 where the table gives no meaning. ``effort`` is empty when the
 sender has no acceleration (the receiver then differences velocities). Round trip is
@@ -37,6 +39,7 @@ BASE_NAMES = ("base/x", "base/y", "base/z", "base/rx", "base/ry", "base/rz")
 CONTACT_NAMES = tuple(f"contact/{n}" for n in CONTACT_POINTS)
 FORCE_NAMES = tuple(f"force/{n}/{axis}" for n in CONTACT_POINTS for axis in "xyz")
 MOMENTUM_NAMES = ("momentum/x", "momentum/y", "momentum/z")
+LANDING_NAME = "phase/landing"
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,7 @@ class IkReference:
     a: np.ndarray | None = None
     f_W: np.ndarray | None = None  # (4, 3) [N]
     h: np.ndarray | None = None  # (3,) [N·m·s]
+    landing: bool = False
 
 
 class ReferenceRejected(ValueError):
@@ -72,8 +76,10 @@ def reference_to_msg(
     a: np.ndarray | None = None,
     f_W: np.ndarray | None = None,
     h: np.ndarray | None = None,
+    landing: bool = False,
 ) -> JointState:
-    """Encode (q, v, a) (Pinocchio order), the stance flags and the optional force and momentum targets at t [s]."""
+    """Encode (q, v, a) (Pinocchio order), the stance flags, the optional force and momentum
+    targets and the landing flag at t [s]."""
     R_WB = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
     msg = JointState()
     msg.header.stamp = _time(t)
@@ -82,7 +88,8 @@ def reference_to_msg(
     position = [q[kuavo.pin_q_index], q[0:3], pin.log3(R_WB), np.asarray(stance, dtype=float)]
     velocity = [v[kuavo.pin_v_index], R_WB @ v[0:3], R_WB @ v[3:6], np.zeros(len(CONTACT_NAMES))]
     effort = None if a is None else [a[kuavo.pin_v_index], R_WB @ a[0:3], R_WB @ a[3:6], np.zeros(len(CONTACT_NAMES))]
-    for extra_names, values in ((FORCE_NAMES, f_W), (MOMENTUM_NAMES, h)):
+    flag = np.ones(1) if landing else None
+    for extra_names, values in ((FORCE_NAMES, f_W), (MOMENTUM_NAMES, h), ((LANDING_NAME,), flag)):
         if values is not None:
             names += extra_names
             position.append(np.asarray(values, dtype=float).reshape(len(extra_names)))
@@ -143,4 +150,5 @@ def msg_to_reference(kuavo: KuavoModel, msg: JointState) -> IkReference:
     f_W = None if optional["f_W"] is None else optional["f_W"].reshape(4, 3)
     stance = position[nj + 6 :] > 0.5
     t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-    return IkReference(t, q, v, stance, a, f_W, optional["h"])
+    landing = LANDING_NAME in index and all_position[index[LANDING_NAME]] > 0.5
+    return IkReference(t, q, v, stance, a, f_W, optional["h"], bool(landing))

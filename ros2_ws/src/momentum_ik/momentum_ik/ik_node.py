@@ -174,7 +174,9 @@ class IkNode(Node):
             q, v = configuration(self.kuavo, msgs["odom"], msgs["joints"])
             if self.supervised:
                 _, ref = self.jump.step(t, q, v, plan, dt, phase.phase, phase.stance_feet)
-                msg = ik_codec.reference_to_msg(self.kuavo, t, ref.q, ref.v, ref.stance, ref.a, ref.f_W, ref.h_ref)
+                msg = ik_codec.reference_to_msg(
+                    self.kuavo, t, ref.q, ref.v, ref.stance, ref.a, ref.f_W, ref.h_ref, ref.landing
+                )
             else:
                 step = self.controller.step(t, q, v, plan, dt)
                 msg = ik_codec.reference_to_msg(self.kuavo, t, step.q, step.v, step.stance, step.a)

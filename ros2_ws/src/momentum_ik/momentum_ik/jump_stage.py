@@ -15,7 +15,8 @@ reference:
   toward the measured one each tick
   (:meth:`~momentum_ik.ik_controller.CentroidalIkController.follow`);
 * the WBC tracks the MPC's contact forces and the plan's angular momentum only in the
-  phases named in ``force_feedforward`` and ``momentum_task``.
+  phases named in ``force_feedforward`` and ``momentum_task``; the reference says when it is
+  the landing's (the WBC's torso task then weighs ``w_torso_landing``).
 """
 
 from __future__ import annotations
@@ -79,5 +80,6 @@ class JumpIk:
             stance,
             step.f_W if phase in self.force_feedforward else None,
             step.h if phase in self.momentum_task else None,
+            landing=phase == "landing",
         )
         return step, reference

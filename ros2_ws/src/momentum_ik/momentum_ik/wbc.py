@@ -16,8 +16,11 @@ with f_ref the MPC's forces when the reference carries them (w_f = ``w_force_pla
 feedforward of launch and landing), else the previous tick's (w_f = ``w_force``). With the
 MPC's forces the stance is force-led: the torso and joint tasks weigh ``w_torso_plan`` and
 ``w_joint_plan`` instead, so that the launch delivers the planned momentum rather than the
-IK's kinematics; in flight they weigh ``w_torso_flight`` and ``w_joint_flight``, below the
-swing feet (see :class:`~momentum_ik.config.WbcConfig`). M and
+IK's kinematics, and in the landing (``WbcReference.landing``) the torso weighs
+``w_torso_landing``, to stop its rotation; in flight they weigh ``w_torso_flight`` and
+``w_joint_flight``, below the swing feet, and in an in-place flight (horizontal CoM speed below
+``in_place_speed``) the torso weighs ``w_torso_flight_in_place`` (see
+:class:`~momentum_ik.config.WbcConfig`). M and
 b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``); P the independent heel/toe rows
 of :mod:`momentum_ik.kinematics`; task accelerations ``a = a_ref + k_p e + k_d ė`` toward
 the IK reference (a_ref: the difference of consecutive reference velocities). The torso task is written in base_link
@@ -43,6 +46,7 @@ joint PD around the IK reference (gains by joint type), clipped to Table I's lim
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -80,6 +84,8 @@ class WbcReference:
             ``w_force_plan``), or None: regularise toward the previous tick's forces.
         h_ref: centroidal angular momentum to track in stance (3,) [N·m·s] (weight
             ``w_angular_momentum``), or None: no momentum task.
+        landing: the reference is the landing phase's: a force-led stance then weighs the
+            torso task ``w_torso_landing`` rather than ``w_torso_plan``.
     """
 
     q: np.ndarray
@@ -88,6 +94,7 @@ class WbcReference:
     stance: np.ndarray
     f_W: np.ndarray | None = None
     h_ref: np.ndarray | None = None
+    landing: bool = False
 
 
 @dataclass(frozen=True)
@@ -187,6 +194,12 @@ class _ModeQp:
         self.qp.solve()
         self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
         return self.qp.results
+
+
+def com_velocity_W(R_WB: np.ndarray, M: np.ndarray, v: np.ndarray, mass: float) -> np.ndarray:
+    """The CoM velocity in the world from the joint-space inertia M (16, 16) at (q, v): the first
+    rows of M q̇ are the linear momentum in base_link axes (Pinocchio's free flyer)."""
+    return R_WB @ (M[:3] @ v) / mass
 
 
 class WholeBodyController:
@@ -323,13 +336,16 @@ class WholeBodyController:
         # Cost ½ xᵀ H x + gᵀ x of the weighted tasks.
         H = np.zeros((n, n))
         g = np.zeros(n)
-        # Force-led stance: with the MPC's forces to follow, the kinematic tasks weigh less;
-        # in flight, less than the swing feet.
+        # Force-led stance: with the MPC's forces to follow, the kinematic tasks weigh less (the
+        # landing's torso excepted); in flight, less than the swing feet, unless the jump is in
+        # place (M's first rows times q̇: the linear momentum in base_link axes).
         force_led = bool(mode.points) and ref.f_W is not None
         if not mode.points:
-            w_torso, w_joint = c.w_torso_flight, c.w_joint_flight
+            v_com = com_velocity_W(kin.R_WB, M, v, self.kuavo.total_mass)
+            in_place = math.hypot(v_com[0], v_com[1]) < c.in_place_speed
+            w_torso, w_joint = (c.w_torso_flight_in_place if in_place else c.w_torso_flight), c.w_joint_flight
         elif force_led:
-            w_torso, w_joint = c.w_torso_plan, c.w_joint_plan
+            w_torso, w_joint = (c.w_torso_landing if ref.landing else c.w_torso_plan), c.w_joint_plan
         else:
             w_torso, w_joint = c.w_torso, c.w_joint
         H[range(6), range(6)] = w_torso

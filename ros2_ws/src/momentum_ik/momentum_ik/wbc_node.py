@@ -118,7 +118,7 @@ class WbcNode(Node):
         self.previous_ref = (ref_stamp, ref.v)
         started = time.perf_counter()
         try:
-            out = self.wbc.solve(q, v, WbcReference(ref.q, ref.v, a_ref, ref.stance, ref.f_W, ref.h))
+            out = self.wbc.solve(q, v, WbcReference(ref.q, ref.v, a_ref, ref.stance, ref.f_W, ref.h, ref.landing))
         except (WbcFailed, ValueError) as exc:
             self.counts["qp_failed"] += 1
             self.reasons.warn("QP", f"{exc} (t={stamp * 1e-9:.3f} s)")

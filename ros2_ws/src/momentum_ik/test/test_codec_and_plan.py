@@ -35,6 +35,9 @@ def test_reference_round_trip(kuavo):
     np.testing.assert_array_equal(full.f_W, f_W)
     np.testing.assert_array_equal(full.h, h)
     np.testing.assert_allclose(full.v, v, atol=1e-12)
+    assert not full.landing and not ref.landing
+    landing = ik_codec.msg_to_reference(kuavo, ik_codec.reference_to_msg(kuavo, 1.0, q, v, stance, landing=True))
+    assert landing.landing and "phase/landing" in ik_codec.reference_to_msg(kuavo, 1.0, q, v, stance, landing=True).name
 
 
 def test_reference_rejections(kuavo):

@@ -41,6 +41,7 @@ def test_resync_at_takeoff_and_touchdown_only_and_targets_by_phase(kuavo):
     np.testing.assert_array_equal(by_phase["landing"].stance, [True, True, False, False])
     assert by_phase["landing"].h_ref is not None and by_phase["launch"].h_ref is None
     assert by_phase["flight"].h_ref is None and by_phase["flight"].f_W is None
+    assert [r.landing for r in references] == [phase == "landing" for phase in sequence]
     assert all(np.all(np.isfinite(r.q)) and r.a.shape == (kuavo.pin_model.nv,) for r in references)
 
 

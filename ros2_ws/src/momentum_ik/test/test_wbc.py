@@ -6,7 +6,7 @@ import pytest
 
 from kuavo_description.model import load_kuavo
 from momentum_ik.config import WbcConfig
-from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController
+from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController, com_velocity_W
 
 STANCE = np.ones(4, dtype=bool)
 FLIGHT = np.zeros(4, dtype=bool)
@@ -190,9 +190,45 @@ def test_with_the_mpc_forces_the_stance_is_force_led(kuavo):
     assert H[0, 0] == pytest.approx(led.config.w_torso) and H[6, 6] == pytest.approx(led.config.w_joint)
     H = led.build(q, v, ref).H
     assert H[0, 0] == pytest.approx(led.config.w_torso_plan) and H[6, 6] == pytest.approx(led.config.w_joint_plan)
-    # in flight, w_torso_flight / w_joint_flight (the swing feet's task adds the same to both)
-    flight = WbcReference(q_ref, v, np.zeros(16), FLIGHT)
+    # in a forward flight, w_torso_flight / w_joint_flight (the swing feet's task adds the same to both)
+    moving = v.copy()
+    moving[0] = 1.0  # the base, and so the CoM, at 1 m/s forward
+    flight = WbcReference(q_ref, moving, np.zeros(16), FLIGHT)
     other = WholeBodyController(kuavo, WbcConfig(w_torso_flight=5.0, w_joint_flight=2.0))
-    dH = np.diag(other.build(q, v, flight).H - led.build(q, v, flight).H)
+    dH = np.diag(other.build(q, moving, flight).H - led.build(q, moving, flight).H)
     np.testing.assert_allclose(dH[:6], 5.0 - led.config.w_torso_flight, atol=1e-9)
     np.testing.assert_allclose(dH[6:16], 2.0 - led.config.w_joint_flight, atol=1e-9)
+
+
+def test_the_landing_and_an_in_place_flight_weigh_the_torso(kuavo):
+    """The landing's force-led stance weighs the torso w_torso_landing (the launch w_torso_plan);
+    a flight below in_place_speed weighs it w_torso_flight_in_place, a faster one w_torso_flight."""
+    c = WbcConfig(w_torso_plan=0.1, w_torso_landing=7.0, w_torso_flight=0.1, w_torso_flight_in_place=3.0)
+    wbc = WholeBodyController(kuavo, c)
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    f_mpc = np.tile([0.0, 0.0, kuavo.total_mass * 9.81 / 4], (4, 1))
+    H = wbc.build(q, v, WbcReference(q, v, np.zeros(16), STANCE, f_W=f_mpc, landing=True)).H
+    assert H[0, 0] == pytest.approx(7.0) and H[6, 6] == pytest.approx(c.w_joint_plan)
+    H = wbc.build(q, v, WbcReference(q, v, np.zeros(16), STANCE, f_W=f_mpc)).H
+    assert H[0, 0] == pytest.approx(0.1)
+    # flight: the torso rows differ from the other configuration's by the torso weight alone
+    plain = WholeBodyController(kuavo, WbcConfig(w_torso_flight=0.1, w_torso_flight_in_place=0.1))
+    for speed, weight in ((0.0, 3.0), (0.9 * c.in_place_speed, 3.0), (1.1 * c.in_place_speed, 0.1), (2.0, 0.1)):
+        moving = v.copy()
+        moving[0] = speed  # base and CoM move together (joints still, level base)
+        ref = WbcReference(q, moving, np.zeros(16), FLIGHT)
+        dH = np.diag(wbc.build(q, moving, ref).H - plain.build(q, moving, ref).H)
+        np.testing.assert_allclose(dH[:6], weight - 0.1, atol=1e-9, err_msg=f"{speed} m/s")
+
+
+def test_the_com_velocity_from_the_inertia_matrix_is_pinocchios(kuavo):
+    rng = np.random.default_rng(3)
+    model, data = kuavo.pin_model, kuavo.create_pin_data()
+    for _ in range(20):
+        q, v = kuavo.random_configuration(rng), rng.normal(size=16)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+        h = pin.computeCentroidalMomentum(model, data, q, v)
+        expected = h.linear / kuavo.total_mass
+        np.testing.assert_allclose(com_velocity_W(R, M, v, kuavo.total_mass), expected, atol=1e-10)
