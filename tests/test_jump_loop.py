@@ -33,9 +33,9 @@ def test_the_robot_launches_and_flies(trace):
     jump = trace.jumps[0]
     assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s; measured 1.208 s
     flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
-    assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.300 s; plan 0.3 s)
-    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.091 m (plan: 0.101 m)
-    assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.120 m)
+    assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.306 s; plan 0.3 s)
+    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.090 m (plan: 0.101 m)
+    assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.118 m)
 
 
 def test_the_launch_leans_no_more_than_the_plan(trace):
@@ -57,17 +57,18 @@ def test_the_launch_leans_no_more_than_the_plan(trace):
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    # measured 12.1° (5.0° in flight); 16.3° before the force-led WBC (16.2° in flight; 18.7° while
+    # measured 9.1° (4.4° in flight); 12.1° before the torso led the landing and the in-place
+    # flight (5.0° in flight), 16.3° before the force-led WBC (16.2° in flight; 18.7° while
     # the plan leaned the torso 19°). It was < 15°
     # (13.1°) while the IK corrected the torso in flight with k_R = 10; that correction asks for
     # momentum the robot does not have, and the landings with it failed under noise
     # (momentum_ik.config.CmikConfig.k_R_flight).
-    assert trace.tilt_deg.max() < 18.0
+    assert trace.tilt_deg.max() < 12.0
     end = trace.t > trace.t[-1] - 0.3
     assert trace.contact[end].all()  # both feet down for the last 0.3 s
-    assert trace.tilt_deg[end].max() < 2.0  # measured 0.00°
+    assert trace.tilt_deg[end].max() < 2.0  # measured 0.53°
     speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / 0.002
-    assert speed.max() < 0.05  # measured < 0.001 m/s
+    assert speed.max() < 0.05  # measured 0.0004 m/s
 
 
 def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):

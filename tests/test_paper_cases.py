@@ -32,10 +32,12 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
         assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
         assert (
             jump.com_apex - jump.com_height_before > 0.07
-        )  # CoM rise, measured 0.086–0.097 m over seeds 0–11 (plan 0.101 m)
-        assert jump.foot_clearance > 0.05  # measured 0.112–0.118 m (seed 0)
-        assert abs(jump.distance) < 0.05  # in place (measured −0.004 to −0.012 m, seed 0)
-    assert case3.tilt_deg.max() < 25.0  # measured 13–14° over seeds 0–3 (21–24° before the level-torso plans)
+        )  # CoM rise, measured 0.089–0.096 m over seeds 0–11 (plan 0.101 m)
+        assert jump.foot_clearance > 0.05  # measured 0.114–0.123 m (seeds 0–11)
+        assert abs(jump.distance) < 0.05  # in place (measured −0.005 to −0.018 m, seeds 0–11)
+    # measured 6.6–10.3° over seeds 0–11 (11–15° before the torso led the landing and the
+    # in-place flight, 21–24° before the level-torso plans)
+    assert case3.tilt_deg.max() < 15.0
     assert standing_still(case3)
 
 
@@ -51,8 +53,9 @@ def test_case1_cdm_recovers_from_the_apex_torque(case1):
 
 
 def test_case1_cdm_lands_the_apex_torque(case1):
-    """The same draw within the landing bound: measured peak tilt 24.5° (37° before the
-    WBC followed the MPC's forces in the launch and the landing and the feet in flight)."""
+    """The same draw within the landing bound: measured peak tilt 22.1° (24.5° before the torso
+    led the landing and the in-place flight, 37° before the WBC followed the MPC's forces in
+    the launch and the landing and the feet in flight)."""
     assert case1.jumps[0].landed and not case1.fallen and standing_still(case1)
     assert case1.tilt_deg.max() < LANDED_TILT
 
@@ -74,17 +77,17 @@ def test_case2_lands_the_jumps_at_0_5_and_1_0_m_per_s(case2):
     assert len(case2.jumps) >= 9
     for n, (jump, name) in enumerate(zip(case2.jumps[:8], commands, strict=True)):
         plan = library.trajectory(name)
-        # measured peak tilts 21–28° at 0.5 and 1.0 m/s (seed 0; 31° in one 1.0 m/s jump of
-        # seeds 1–3), 41° at 1.5 m/s (37–54° over seeds 0–3)
+        # measured peak tilts 18–28° at 0.5 and 1.0 m/s (seed 0; 32° in one 1.0 m/s jump of
+        # seeds 1–3), 37–41° at 1.5 m/s (37–55° over seeds 0–3)
         assert jump.landed if n < 6 else jump.no_fall, (name, jump.peak_tilt)
-        # measured 0.23–0.24 / 0.44 / 0.63–0.64 m of the plans' 0.246 / 0.495 / 0.746 m
+        # measured 0.23–0.24 / 0.43–0.45 / 0.64 m of the plans' 0.246 / 0.495 / 0.746 m
         assert jump.distance > 0.75 * (plan.r[-1, 0] - plan.r[0, 0]), (name, jump.distance)
 
 
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "Case 2: the 1.5 m/s jumps tilt 37–54° after takeoff (the landing bound is 30°) and the "
+        "Case 2: the 1.5 m/s jumps tilt 37–55° after takeoff (the landing bound is 30°) and the "
         "first 2.0 m/s jump falls (README)"
     ),
 )

@@ -12,6 +12,9 @@ wbc_node:
       w_force_plan: 10.0       # [1/N²] pull toward the MPC's forces (launch, landing)
       w_torso_plan: 0.1        # the torso and joint tasks' weights then (force-led stance)
       w_joint_plan: 0.1
+      w_torso_landing: 10.0    # the torso's weight in the landing's force-led stance
+      w_torso_flight_in_place: 10.0  # in flight below in_place_speed (forward flights: w_torso_flight 0.1)
+      in_place_speed: 0.25     # [m/s] horizontal CoM speed
       pd_kp:                   # low-gain joint PD around the IK reference, by joint type [N·m/rad]
         hip_yaw: 20.0
         hip_roll: 20.0
