@@ -60,6 +60,20 @@ def test_case1_cdm_lands_the_apex_torque(case1):
     assert case1.tilt_deg.max() < LANDED_TILT
 
 
+def test_case1_cdm_lands_the_backward_apex_torque():
+    """The same draw with the torque's sign flipped (backward pitch, −20 N·m): these draws were
+    the Monte Carlo's misses (38–44° peaks) until the torso led the landing and the in-place
+    flight; measured peak tilt 24.6°."""
+    import dataclasses
+
+    scenario = load_scenario("case1").scenario
+    (d,) = scenario.disturbances
+    backward = dataclasses.replace(d, torque_W=tuple(-x for x in d.torque_W))
+    trace = run_jumps(dataclasses.replace(scenario, disturbances=(backward,)))
+    assert trace.jumps[0].landed and not trace.fallen and standing_still(trace)
+    assert trace.tilt_deg.max() < LANDED_TILT
+
+
 @pytest.fixture(scope="module")
 def case2():
     return run_jumps(load_scenario("case2").scenario)
