@@ -7,7 +7,8 @@ comes from. Loaded from the nodes' ROS parameters or YAML with
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -254,3 +255,11 @@ class WbcConfig:
     reference_timeout: float = 0.02
     eps: float = 1e-9
     max_iter: int = 100
+
+    def __post_init__(self) -> None:
+        # Every number here is a weight, a gain, a bound or a tolerance: finite and non-negative
+        # (a negative weight makes the QP non-convex).
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, int | float) and not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"WbcConfig.{f.name} must be finite and >= 0, got {value!r}")

@@ -232,3 +232,12 @@ def test_the_com_velocity_from_the_inertia_matrix_is_pinocchios(kuavo):
         h = pin.computeCentroidalMomentum(model, data, q, v)
         expected = h.linear / kuavo.total_mass
         np.testing.assert_allclose(com_velocity_W(R, M, v, kuavo.total_mass), expected, atol=1e-10)
+
+
+def test_a_config_with_a_negative_or_non_finite_number_is_refused():
+    from kuavo_description.typed_config import ConfigError
+
+    for bad in ({"w_torso_landing": -1.0}, {"in_place_speed": float("nan")}, {"friction": float("inf")}):
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            WbcConfig(**bad)
+    WbcConfig(w_torso_flight_in_place=0.0)  # zero is a weight (the task off)
