@@ -3,6 +3,7 @@
 import json
 import subprocess
 
+import numpy as np
 import pytest
 
 from kuavo_bringup.demo import run_drop
@@ -140,6 +141,21 @@ def test_ik_and_wbc_benchmarks_run_quick():
     ]
     assert all(r.median > 0 and r.p99 >= r.median for r in records)
     assert records[3].reference_median > 0  # OSQP on the same QPs
+
+
+def test_time_calls_runs_the_untimed_setup_before_every_call():
+    from kuavo_bringup.timing import time_calls
+
+    state, seen = {"x": 0}, []
+
+    def step():
+        state["x"] += 1
+        seen.append(state["x"])
+
+    samples = time_calls(step, 5, warmup=2, setup=lambda: state.update(x=0))
+    assert samples.shape == (5,) and np.all(samples >= 0)
+    assert seen == [1] * 7  # each call starts from the set-up state (2 warm-up, 5 timed)
+    assert time_calls(step, 3, warmup=0).shape == (3,) and seen[-3:] == [2, 3, 4]  # no setup: it carries on
 
 
 def test_bench_rejects_unknown_names():

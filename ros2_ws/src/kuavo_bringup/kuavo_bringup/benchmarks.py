@@ -328,8 +328,16 @@ def bench_ik(quick: bool) -> list[BenchResult]:
         ik = cls(kuavo)
         samples = []
         for q, v, *_, target in states:
-            ik.reset(q, v)
-            samples.append(time_calls(lambda ik=ik, target=target: ik.step(target, 0.002), repeat, warmup=2))
+            # Every call one tick from the jump's state: stepping on without the reset integrated
+            # the IK 0.4 s along the target's foot velocities, into a singular KKT system.
+            samples.append(
+                time_calls(
+                    lambda ik=ik, target=target: ik.step(target, 0.002),
+                    repeat,
+                    warmup=2,
+                    setup=lambda ik=ik, q=q, v=v: ik.reset(q, v),
+                )
+            )
         results.append(
             summarise(name, np.concatenate(samples), "ms", paper=paper,
                       notes=f"{len(states)} states of the in-place jump, one control tick; goal <= {goal} ms")

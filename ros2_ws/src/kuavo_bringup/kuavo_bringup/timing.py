@@ -29,15 +29,19 @@ class BenchResult:
         return asdict(self)
 
 
-def time_calls(fn: Callable[[], object], n: int, warmup: int = 10) -> np.ndarray:
-    """Wall time of ``n`` calls of ``fn`` [s], each timed on its own."""
-    for _ in range(warmup):
-        fn()
+def time_calls(
+    fn: Callable[[], object], n: int, warmup: int = 10, setup: Callable[[], object] | None = None
+) -> np.ndarray:
+    """Wall time of ``n`` calls of ``fn`` [s], each timed on its own; ``setup()``, untimed, before
+    every call (e.g. put a stateful controller back on the state being timed)."""
     samples = np.empty(n)
-    for i in range(n):
+    for i in range(-warmup, n):
+        if setup is not None:
+            setup()
         t0 = time.perf_counter()
         fn()
-        samples[i] = time.perf_counter() - t0
+        if i >= 0:
+            samples[i] = time.perf_counter() - t0
     return samples
 
 
