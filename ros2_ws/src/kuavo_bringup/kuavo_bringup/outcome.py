@@ -14,11 +14,18 @@ STILL_SPEED = 0.05  # [m/s] CoM speed
 STILL_WINDOW = 0.3  # [s] at the end of the run
 
 
-def standing_still(t: np.ndarray, speed: np.ndarray, contact: np.ndarray) -> bool:
-    """Over the last ``STILL_WINDOW`` of the samples at times ``t`` (n,): the CoM speed (n,)
-    stays below ``STILL_SPEED`` and every foot of ``contact`` (n, feet) is down."""
+def end_state(t: np.ndarray, speed: np.ndarray, contact: np.ndarray) -> tuple[float, np.ndarray]:
+    """Over the last ``STILL_WINDOW`` of the samples at times ``t`` (n,): the largest CoM speed
+    (n,) and, per foot of ``contact`` (n, feet), whether it stayed down."""
     last = np.asarray(t) >= t[-1] - STILL_WINDOW
-    return bool(np.asarray(speed)[last].max() < STILL_SPEED and np.asarray(contact)[last].all())
+    return float(np.asarray(speed)[last].max()), np.asarray(contact)[last].all(axis=0)
+
+
+def standing_still(t: np.ndarray, speed: np.ndarray, contact: np.ndarray) -> bool:
+    """Over the last ``STILL_WINDOW`` (:func:`end_state`): the CoM speed stays below
+    ``STILL_SPEED`` and every foot is down."""
+    max_speed, feet_down = end_state(t, speed, contact)
+    return bool(max_speed < STILL_SPEED and feet_down.all())
 
 
 def landed(no_fall: bool, peak_tilt: float, feet_down: bool) -> bool:

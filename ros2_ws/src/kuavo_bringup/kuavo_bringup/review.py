@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from kuavo_bringup import bag_io
-from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, STILL_WINDOW, standing_still
+from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, end_state, standing_still
 from kuavo_bringup.outcome import landed as outcome_landed
 from kuavo_description.model import KuavoModel, load_kuavo
 from kuavo_description.state_codec import configuration, stamp_ns
@@ -189,7 +189,7 @@ def summarize(s: RunSeries, jumps: list[JumpSummary]) -> dict:
     fallen = bool(((s.tilt_deg > FALL_TILT) | (s.base_height < FALL_HEIGHT)).any())
     speed = np.linalg.norm(s.v_W_com, axis=1)
     still = standing_still(s.t, speed, s.contact)
-    end = s.t >= s.t[-1] - STILL_WINDOW
+    max_speed, feet_down = end_state(s.t, speed, s.contact)
     summary = {
         "duration_s": float(s.t[-1] - s.t[0]),
         "jumps": [asdict(j) for j in jumps],
@@ -197,8 +197,8 @@ def summarize(s: RunSeries, jumps: list[JumpSummary]) -> dict:
         "fallen": fallen,
         "standing_still_at_end": still,
         "end_state": {  # over the last STILL_WINDOW: what standing_still_at_end judged
-            "max_com_speed_mps": float(speed[end].max()),
-            "feet_down": {"left": bool(s.contact[end, 0].all()), "right": bool(s.contact[end, 1].all())},
+            "max_com_speed_mps": max_speed,
+            "feet_down": {"left": bool(feet_down[0]), "right": bool(feet_down[1])},
         },
         "peak_tilt_deg": float(s.tilt_deg.max()),
         "bounds": {"landed_tilt_deg": LANDED_TILT, "still_speed_mps": STILL_SPEED, "contact_force_N": CONTACT_FORCE},
