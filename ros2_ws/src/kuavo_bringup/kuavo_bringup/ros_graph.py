@@ -186,8 +186,19 @@ class Graph:
         finally:
             self.observer.destroy_client(client)
 
-    def publisher(self, msg_type: type, topic: str, qos: int = 10):
-        return self.observer.create_publisher(msg_type, topic, qos)
+    def publisher(self, msg_type: type, topic: str, qos: int = 10, matched: int = 1, timeout: float = 30.0):
+        """A publisher of the runner's own, returned once it has matched ``matched`` subscriptions:
+        a message published before the match is lost (seen: the first /cmd_jump of the
+        jumping graph, and the planner never planned)."""
+        pub = self.observer.create_publisher(msg_type, topic, qos)
+        deadline = time.monotonic() + timeout
+        while pub.get_subscription_count() < matched:
+            if time.monotonic() > deadline:
+                raise GraphError(
+                    f"{topic}: {pub.get_subscription_count()} of {matched} subscriptions matched after {timeout:.0f} s"
+                )
+            self.spin(0.05)
+        return pub
 
     def subscribe(self, msg_type: type, topic: str, callback: Callable, qos: int = 100):
         return self.observer.create_subscription(msg_type, topic, callback, qos)
