@@ -391,10 +391,16 @@ def run_jump_graph(
             command = Twist()
             command.linear.x = float(velocity)
             publisher.publish(command)
-            _wait(graph, lambda n=k: seen["reference"] >= n, plan_timeout, f"the planner published no plan {k}")
+            _wait(
+                graph,
+                lambda n=k: seen["reference"] >= n,
+                plan_timeout,
+                f"the planner published no plan {k}",
+                "planner_node",
+            )
             for node, text in (("supervisor_node", f"jump {k} ("), ("mpc_node", f"received jump {k} ")):
                 got = lambda n=node, x=text: any(x in line for line in graph.output[n])  # noqa: E731
-                _wait(graph, got, 30.0, f"{node}: no plan {k}")
+                _wait(graph, got, 30.0, f"{node}: no plan {k}", node)
             _set_paused(graph, False)
         graph.wait_for_exit("sim_node", timeout=max(300.0, 60.0 * s.duration))
     finally:
@@ -410,10 +416,12 @@ def _set_paused(graph: Graph, paused: bool) -> None:
         raise GraphError(f"could not {'pause' if paused else 'start'} the sim: {result.message}")
 
 
-def _wait(graph: Graph, condition: Callable[[], bool], timeout: float, what: str) -> None:
+def _wait(graph: Graph, condition: Callable[[], bool], timeout: float, what: str, node: str | None = None) -> None:
+    """Spin until ``condition()``; on timeout the error carries ``node``'s last output lines."""
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
-            raise GraphError(f"{what} within {timeout:.0f} s")
+            tail = "" if node is None else f"\n--- {node} ---\n" + "\n".join(graph.output[node][-15:])
+            raise GraphError(f"{what} within {timeout:.0f} s{tail}")
         graph.check_alive()
         graph.spin(0.05)
