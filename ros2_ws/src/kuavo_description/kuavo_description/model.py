@@ -141,6 +141,7 @@ class KuavoModel:
 
         joints = {f"{side}_{j.name}": j for side in ("l", "r") for j in params.joints}
         self.torque_limits = np.array([joints[n].peak_torque for n in self.joint_names])
+        self.velocity_limits = np.array([joints[n].velocity_limit for n in self.joint_names])
         self.position_lower = np.array([joints[n].lower for n in self.joint_names])
         self.position_upper = np.array([joints[n].upper for n in self.joint_names])
 

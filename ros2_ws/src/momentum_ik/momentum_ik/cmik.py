@@ -121,6 +121,8 @@ class _CmikBase:
         c = self.config
         self.W_cm = np.array([c.w_linear_momentum] * 3 + [c.w_angular_momentum] * 3)
         self.W_qdot = np.array([c.w_qdot_base] * 6 + [c.w_qdot_joint] * (self.model.nv - 6))
+        self.max_joint_rates = np.empty(self.model.nv - 6)  # v order, from the joint velocity limits
+        self.max_joint_rates[np.asarray(kuavo.pin_v_index) - 6] = c.joint_rate_fraction * kuavo.velocity_limits
         self.q: np.ndarray | None = None
         self.v = np.zeros(self.model.nv)
         self.in_flight = False  # no contact point in stance: Eq. (21)'s orientation augment uses k_R_flight
@@ -196,8 +198,9 @@ class SimplifiedCmik(_CmikBase):
         """q̇ of Eq. (19) at the IK's current configuration.
 
         Near a leg singularity (a straight knee) the hard foot constraint asks for unbounded
-        joint rates; when the exact solution exceeds ``max_joint_rate``, the constraint becomes
-        a weighted term (``w_foot_soft``) with damping, which stays bounded.
+        joint rates; when the exact solution has a joint beyond its velocity limit (scaled by
+        ``joint_rate_fraction``), the constraint becomes a weighted term (``w_foot_soft``) with
+        damping, which stays bounded.
         """
         self.kin.update(self.q)
         A = self.kin.A_G
@@ -207,7 +210,7 @@ class SimplifiedCmik(_CmikBase):
         Q, g = AtW @ A + np.diag(self.W_qdot), AtW @ H
         v = _solve_kkt(Q, g, C, d)
         c = self.config
-        if np.abs(v[6:]).max() <= c.max_joint_rate:
+        if np.all(np.abs(v[6:]) <= self.max_joint_rates):
             return v
         self.softened += 1
         w = c.w_foot_soft

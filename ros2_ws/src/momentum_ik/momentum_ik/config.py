@@ -78,7 +78,14 @@ class CmikConfig:
         w_qdot_joint: W_q̇ on the joint rates (regularisation).
         w_posture_joint: W_q of Eq. (18) on the joint angles.
         w_posture_tilt: W_q of Eq. (18) on the torso roll/pitch.
-        max_joint_rate: Eq. (19) solutions with a faster joint are treated as singular [rad/s].
+        joint_rate_fraction: an Eq. (19) solution with a joint faster than this fraction of
+            its velocity limit (``KuavoModel.velocity_limits``: 47 rad/s hip and knee pitch, 25
+            the others) is treated as singular. It was one 25 rad/s bound for every joint, and
+            the 1.5 m/s launch, whose plan swings the hips at 29 rad/s at takeoff, crossed it
+            14 ms before takeoff: the softened solution dropped the IK's hip rate from −25 to
+            −2.5 rad/s in one tick (a finite-difference acceleration of 11 000 rad/s²), the WBC
+            saturated the hips and pushed 389 N backward for that tick, and the robot left at
+            1.26 m/s and −0.35 N·m·s against the plan's 1.5 m/s and −2.45 N·m·s.
         w_foot_soft: weight of the foot constraint when it is softened near a singularity.
         singular_damping: damping added then (on every q̇ component). Measured on the in-place
             jump (estimator, no noise): 0.01 gave joint rates of 20–60 rad/s in flight and a
@@ -99,7 +106,7 @@ class CmikConfig:
     w_qdot_joint: float = 1e-6
     w_posture_joint: float = 1e-3
     w_posture_tilt: float = 1e-3
-    max_joint_rate: float = 25.0
+    joint_rate_fraction: float = 1.0
     w_foot_soft: float = 1e3
     singular_damping: float = 0.3
     instantaneous_iterations: int = 3

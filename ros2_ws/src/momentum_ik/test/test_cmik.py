@@ -213,3 +213,49 @@ def test_bad_targets_are_rejected(kuavo):
     with pytest.raises(TargetRejected, match="dt"):
         ik.step(target, 0.0)
     np.testing.assert_array_equal(ik.q, q)  # nothing lost
+
+
+def _fast_swing_target(ik, q, foot_speed):
+    """The left foot's points moving forward at ``foot_speed`` [m/s], the rest as it stands."""
+    ik.kin.update(q)
+    v_contacts = np.zeros((4, 3))
+    v_contacts[0:2, 0] = foot_speed
+    return CentroidalTarget(
+        p_W_com=ik.kin.p_W_com.copy(),
+        v_W_com=np.zeros(3),
+        h=np.zeros(3),
+        p_W_contacts=ik.kin.p_W_contacts.copy(),
+        v_W_contacts=v_contacts,
+        R_W_torso_nominal=np.eye(3),
+    )
+
+
+def test_eq19_is_exact_up_to_each_joints_velocity_limit_and_softened_beyond(kuavo):
+    """A hip pitch at 25–47 rad/s (the 1.5 m/s launch's plan: 29 rad/s) is within its 47 rad/s
+    limit and keeps the exact foot constraint; a single 25 rad/s bound for every joint softened
+    it, and the softened solution's hip rate fell by an order of magnitude in one tick."""
+    hip = [kuavo.joint_names.index(n) for n in ("l_hip_pitch", "r_hip_pitch")]
+    limits = kuavo.velocity_limits
+    assert limits[hip] == pytest.approx([47.0, 47.0]) and limits.min() == pytest.approx(25.0)
+    ik = SimplifiedCmik(kuavo)
+    ik.reset(kuavo.q_nominal)
+    v_index = np.asarray(kuavo.pin_v_index)
+    rate_per_speed = np.abs(ik.velocity(_fast_swing_target(ik, kuavo.q_nominal, 1.0))[v_index]).max()
+    # A foot speed whose exact solution swings a joint at 35 rad/s.
+    target = _fast_swing_target(ik, kuavo.q_nominal, 35.0 / rate_per_speed)
+    v = ik.velocity(target)
+    rates = np.abs(v[v_index])
+    assert rates.max() == pytest.approx(35.0, rel=1e-6)
+    assert int(np.argmax(rates)) in hip and np.all(rates <= limits)
+    C, d = ik.foot_constraint(target)
+    np.testing.assert_allclose(C @ v, d, atol=1e-7)
+    assert ik.softened == 0
+    # Beyond the limit (70 rad/s exact): softened, and slower than the exact solution.
+    target = _fast_swing_target(ik, kuavo.q_nominal, 70.0 / rate_per_speed)
+    v = ik.velocity(target)
+    assert ik.softened == 1 and np.abs(v[v_index]).max() < 70.0
+    # With the hip's bound at 25 rad/s (the old single bound) the same 35 rad/s is softened.
+    strict = SimplifiedCmik(kuavo, CmikConfig(joint_rate_fraction=25.0 / 47.0))
+    strict.reset(kuavo.q_nominal)
+    strict.velocity(_fast_swing_target(strict, kuavo.q_nominal, 35.0 / rate_per_speed))
+    assert strict.softened == 1
