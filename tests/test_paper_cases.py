@@ -84,7 +84,7 @@ def test_case2_lands_the_jumps_at_0_5_and_1_0_m_per_s(case2):
     by the issue's definition (no fall, peak tilt after takeoff below 30°, feet down; before the
     force-led WBC the first at 1.0 m/s fell), and the two at 1.5 m/s come down without a fall,
     tilted less than 36° (37–55° before the CMIK kept Eq. (19) exact up to the joints' velocity
-    limits)."""
+    limits and the torso weighed 3 in a forward flight)."""
     from cdm_planner.library import TrajectoryLibrary
 
     library = TrajectoryLibrary.load()
@@ -93,18 +93,18 @@ def test_case2_lands_the_jumps_at_0_5_and_1_0_m_per_s(case2):
     assert len(case2.jumps) >= 9
     for n, (jump, name) in enumerate(zip(case2.jumps[:8], commands, strict=True)):
         plan = library.trajectory(name)
-        # measured peak tilts 18–25° at 0.5 and 1.0 m/s (seed 0; 18–26° over seeds 0–3), 31.3
-        # and 32.7° at 1.5 m/s (29.6–32.7° over seeds 0–3)
+        # measured peak tilts 17–23° at 0.5 and 1.0 m/s (seed 0; 16–25° over seeds 0–3), 29.9
+        # and 31.9° at 1.5 m/s (27.2–31.9° over seeds 0–3)
         assert jump.landed if n < 6 else jump.no_fall and jump.peak_tilt < 36.0, (name, jump.peak_tilt)
-        # measured 0.23–0.24 / 0.47 / 0.68–0.69 m of the plans' 0.246 / 0.495 / 0.746 m
+        # measured 0.22–0.24 / 0.45–0.46 / 0.66 m of the plans' 0.246 / 0.495 / 0.746 m (seed 0)
         assert jump.distance > 0.85 * (plan.r[-1, 0] - plan.r[0, 0]), (name, jump.distance)
 
 
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "Case 2: the 1.5 m/s jumps tilt 30–33° after takeoff (the landing bound is 30°) and a "
-        "2.0 m/s jump falls (README)"
+        "Case 2: a 1.5 m/s jump can tilt up to 32° after takeoff (the landing bound is 30°) and "
+        "the first 2.0 m/s jump falls (README)"
     ),
 )
 def test_case2_ten_forward_jumps_land(case2):

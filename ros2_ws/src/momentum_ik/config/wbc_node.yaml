@@ -13,7 +13,8 @@ wbc_node:
       w_torso_plan: 0.1        # the torso and joint tasks' weights then (force-led stance)
       w_joint_plan: 0.1
       w_torso_landing: 10.0    # the torso's weight in the landing's force-led stance
-      w_torso_flight_in_place: 10.0  # in flight below in_place_speed (forward flights: w_torso_flight 0.1)
+      w_torso_flight: 3.0      # the torso's weight in a forward flight (below the swing feet's 10)
+      w_torso_flight_in_place: 10.0  # in flight below in_place_speed
       in_place_speed: 0.25     # [m/s] horizontal CoM speed
       pd_kp:                   # low-gain joint PD around the IK reference, by joint type [N·m/rad]
         hip_yaw: 20.0

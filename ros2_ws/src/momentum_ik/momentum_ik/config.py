@@ -187,9 +187,16 @@ class WbcConfig:
             within the 30° landing tilt.
         w_torso_flight, w_joint_flight: the same in flight, where the swing feet's task
             (``w_foot``) leads: angular momentum is conserved, and the torso and feet tasks
-            cannot both be met. With (10, 1) Case 2 landed 3 of its jumps, with (0.1, 0.1) 8;
-            Case 1 at 20 and 30 N·m (30 draws each) landed the same with torso 1 as with 0.1.
-            This is the forward jumps' flight: their feet must swing ahead of the CoM to stop it.
+            cannot both be met. This is the forward jumps' flight: their feet must swing ahead
+            of the CoM to stop it, and as the hips chase world-frame foot targets the torso
+            pitches forward (a pike; at 1.5 m/s the hips reached 112° against the plan's 72°).
+            Before the CMIK's velocity-limit fix (``CmikConfig.joint_rate_fraction``): with
+            (10, 1) Case 2 landed 3 of its jumps, with (0.1, 0.1) 8 without a fall; torso-led
+            flight (10) let the first 1.0 m/s jump fall. With the fix, Case 2 (noise, seeds
+            0–3): torso 3 lands 30 of 40 jumps (6 of the 8 at 1.5 m/s within the tilt bound,
+            27–32°), 0.1 lands 26 (2 of 8, 30–33°); seeds 0–1: 2 and 5 land 14 and 13 of 20,
+            10 lets a 1.5 m/s jump fall. With 3 the first 2.0 m/s jump falls for all four
+            seeds (with 0.1 for seed 0 only).
         w_torso_flight_in_place: the torso's weight in flight when the CoM's horizontal speed
             is below ``in_place_speed`` (the in-place jumps): the feet land under the CoM in
             any posture, and what a disturbance in flight puts at risk is the torso's tilt.
@@ -237,7 +244,7 @@ class WbcConfig:
     w_force_plan: float = 10.0
     w_torso_plan: float = 0.1
     w_joint_plan: float = 0.1
-    w_torso_flight: float = 0.1
+    w_torso_flight: float = 3.0
     w_joint_flight: float = 0.1
     w_torso_flight_in_place: float = 10.0
     in_place_speed: float = 0.25

@@ -18,7 +18,7 @@ MPC's forces the stance is force-led: the torso and joint tasks weigh ``w_torso_
 ``w_joint_plan`` instead, so that the launch delivers the planned momentum rather than the
 IK's kinematics, and in the landing (``WbcReference.landing``) the torso weighs
 ``w_torso_landing``, to stop its rotation; in flight they weigh ``w_torso_flight`` and
-``w_joint_flight``, below the swing feet, and in an in-place flight (horizontal CoM speed below
+``w_joint_flight``, below the swing feet's ``w_foot``, and in an in-place flight (horizontal CoM speed below
 ``in_place_speed``) the torso weighs ``w_torso_flight_in_place`` (see
 :class:`~momentum_ik.config.WbcConfig`). M and
 b = C(q, q̇) from Pinocchio (``crba``, ``nonLinearEffects``); P the independent heel/toe rows
