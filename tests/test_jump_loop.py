@@ -82,7 +82,13 @@ def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):
     for topic in ("/joint_states", "/ground_truth/odom", "/odom", "/joint_commands", "/foot_contact/l_sole"):
         assert counts[topic] == ticks, (topic, counts)
     assert counts["/robot_description"] == 1 and counts["/diagnostics"] >= ticks * 0.002 / 0.05
+    # The command the jump answers (in place: 0 m/s), sent as it starts, as in a graph run.
+    ((t_command, command),) = list(bag_io.timed_messages(bag, "/cmd_jump"))
+    assert t_command == pytest.approx(trace.jumps[0].t_start, abs=0.002) and command.linear.x == 0.0
     summary = review(bag, out=tmp_path, quiet=True)[str(bag)]
+    # Velocity tracking: the CoM's forward velocity at takeoff against it (in place: < 3 cm/s).
+    (error,) = summary["takeoff_velocity_error_mps"]
+    assert abs(error) < 0.03, error
     assert (tmp_path / bag.parent.name / "review.png").stat().st_size > 10_000
     (jump,) = summary["jumps"]
     record = trace.jumps[0]

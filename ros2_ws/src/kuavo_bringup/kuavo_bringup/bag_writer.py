@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
@@ -96,7 +97,9 @@ class RunRecorder:
     Topics: /joint_states, /ground_truth/odom, /odom (the estimate the controllers used),
     /foot_contact/{l,r}_sole, /joint_commands (applied torques) at the control rate;
     /diagnostics from ``jump_supervisor`` (phase, jump number) on every change and at 20 Hz;
-    /robot_description (latched).
+    /cmd_jump (geometry_msgs/Twist, :meth:`command`) as each jump starts: the velocity command
+    its library entry answers, so ``./kuavo review`` plots and scores velocity tracking as for
+    a graph run; /robot_description (latched).
     """
 
     def __init__(self, path: Path, kuavo: KuavoModel) -> None:
@@ -127,6 +130,12 @@ class RunRecorder:
             array.header.stamp = codec.to_time(t)
             write("/diagnostics", array, ns)
             self._last_status, self._last_status_time = key, t
+
+    def command(self, t: float, velocity_x: float, velocity_y: float = 0.0) -> None:
+        """The jump velocity command in force from sim time t [s] (/cmd_jump's Twist, linear x and y)."""
+        msg = Twist()
+        msg.linear.x, msg.linear.y = float(velocity_x), float(velocity_y)
+        self.bag.write("/cmd_jump", msg, round(t * 1e9))
 
     def close(self) -> None:
         self.bag.close()

@@ -193,6 +193,8 @@ def run_jumps(
         state = adapter.state(q, v) if mpc_tick or starting else None
         if starting:
             supervisor.records[-1].com_height_before = float(state.r[2])  # estimated CoM height
+            if recorder is not None:
+                recorder.command(t, supervisor.current.plan.spec.takeoff_velocity_x)
         if mpc_tick:
             started = time.perf_counter()
             solution, window = jump_mpc.solve(t, state, decision, supervisor.current.plan)

@@ -203,15 +203,16 @@ def summarize(s: RunSeries, jumps: list[JumpSummary]) -> dict:
         "peak_tilt_deg": float(s.tilt_deg.max()),
         "bounds": {"landed_tilt_deg": LANDED_TILT, "still_speed_mps": STILL_SPEED, "contact_force_N": CONTACT_FORCE},
     }
-    if s.command is not None and s.v_est is not None and len(s.command):
-        # Tracking: mean CoM velocity over each jump cycle against the command in force at takeoff.
+    if s.command is not None and len(s.command):
+        # Tracking: the command is a takeoff velocity (the planner's target); per jump, the CoM's
+        # forward velocity at takeoff against the command in force then.
         errors = []
         for j in jumps:
             active = s.command[s.command[:, 0] <= j.takeoff]
-            if active.size and j.touchdown is not None:
-                cycle = (s.t >= j.takeoff - 0.3) & (s.t <= j.touchdown + 0.3)
-                errors.append(float(s.v_W_com[cycle, 0].mean() - active[-1, 1]))
-        summary["velocity_error_mps"] = errors
+            if active.size:
+                k = min(int(np.searchsorted(s.t, j.takeoff)), len(s.t) - 1)
+                errors.append(float(s.v_W_com[k, 0] - active[-1, 1]))
+        summary["takeoff_velocity_error_mps"] = errors
     return summary
 
 
