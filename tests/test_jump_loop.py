@@ -85,6 +85,9 @@ def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):
     # The command the jump answers (in place: 0 m/s), sent as it starts, as in a graph run.
     ((t_command, command),) = list(bag_io.timed_messages(bag, "/cmd_jump"))
     assert t_command == pytest.approx(trace.jumps[0].t_start, abs=0.002) and command.linear.x == 0.0
+    from kuavo_bringup.review import launch_starts
+
+    np.testing.assert_allclose(launch_starts(bag), [trace.jumps[0].t_start], atol=0.002)  # the supervisor's phases
     summary = review(bag, out=tmp_path, quiet=True)[str(bag)]
     # Velocity tracking: the CoM's forward velocity at takeoff against it (in place: < 3 cm/s).
     (error,) = summary["takeoff_velocity_error_mps"]
@@ -134,3 +137,36 @@ def test_case1_sweep_smoke(tmp_path):
     for run in result["runs"]:  # landed = recovered (no fall, standing still) within the tilt bound
         assert run["landed"] == (run["recovered"] and run["max_tilt_deg"] < result["landed_tilt_deg"])
     assert (tmp_path / "case1.png").stat().st_size > 1000
+
+
+def test_review_ends_a_jump_where_the_next_launch_starts():
+    """With the supervisor's phases the review's jump window ends at the next launch, as the loop
+    counts it: the next launch's lean (here 40°) is not the landing's; without them it is."""
+    import dataclasses
+
+    from kuavo_bringup.review import RunSeries, detect_jumps
+
+    t = np.arange(0.0, 4.0, 0.002)
+    n = t.size
+    air = ((t >= 1.0) & (t < 1.3)) | ((t >= 3.0) & (t < 3.3))
+    tilt = np.where((t >= 2.5) & (t < 3.0), 40.0, 10.0)  # the second launch leans
+    s = RunSeries(
+        t=t,
+        p_W_com=np.c_[t * 0.1, np.zeros(n), np.full(n, 0.6)],
+        v_W_com=np.zeros((n, 3)),
+        base_height=np.full(n, 0.6),
+        roll_deg=np.zeros(n),
+        pitch_deg=tilt,
+        tilt_deg=tilt,
+        joints={},
+        sole_height=np.where(air, 0.1, 0.0)[:, None].repeat(2, axis=1),
+        p_W_feet_x=np.zeros((n, 2)),
+        contact=~air[:, None].repeat(2, axis=1),
+        v_est=None,
+        t_est=None,
+        command=None,
+    )
+    without = detect_jumps(s)
+    with_phases = detect_jumps(dataclasses.replace(s, launches=np.array([0.3, 2.3])))
+    assert [j.peak_tilt_deg for j in without] == [40.0, 10.0] and not without[0].landed
+    assert [j.peak_tilt_deg for j in with_phases] == [10.0, 10.0] and with_phases[0].landed

@@ -63,6 +63,7 @@ class RunSeries:
     v_est: np.ndarray | None  # (m, 3) /odom linear velocity in the world, with t_est
     t_est: np.ndarray | None
     command: np.ndarray | None  # (k, 3): t, v_x, v_y of /cmd_jump
+    launches: np.ndarray | None = None  # [s] where the supervisor's phase turned to "launch" (/diagnostics)
 
 
 @dataclass
@@ -134,6 +135,7 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
         command = np.array([[t_log, m.linear.x, m.linear.y] for t_log, m in bag_io.timed_messages(bag, "/cmd_jump")])
     tilt = np.degrees(np.arccos(np.clip(np.cos(rpy[:, 0]) * np.cos(rpy[:, 1]), -1.0, 1.0)))
     return RunSeries(
+        launches=launch_starts(bag) if counts.get("/diagnostics") else None,
         t=t,
         p_W_com=com,
         v_W_com=vcom,
@@ -151,8 +153,31 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
     )
 
 
+def launch_starts(bag: Path) -> np.ndarray | None:
+    """Stamps [s] at which a /diagnostics status with a ``phase`` value turns to "launch" (the
+    jump supervisor's, in-process and ``supervisor_node``); None if no status has one. The
+    header stamp, not the log time: the graph's recorder logs wall time."""
+    starts, previous, seen = [], None, False
+    for array in bag_io.messages(bag, "/diagnostics"):
+        t_stamp = array.header.stamp.sec + 1e-9 * array.header.stamp.nanosec
+        for status in array.status:
+            phase = next((kv.value for kv in status.values if kv.key == "phase"), None)
+            if phase is None:
+                continue
+            seen = True
+            if phase == "launch" and previous != "launch":
+                starts.append(t_stamp)
+            previous = phase
+    return np.array(starts) if seen else None
+
+
 def detect_jumps(s: RunSeries) -> list[JumpSummary]:
-    """Flights (both feet unloaded ≥ MIN_FLIGHT) and what each jump achieved."""
+    """Flights (both feet unloaded ≥ MIN_FLIGHT) and what each jump achieved.
+
+    A jump's window (peak tilt, feet down, distance) runs from its takeoff to the start of the
+    next jump's launch when the bag has the supervisor's phases, as the loop's own records
+    count it, else to the next takeoff (which adds the next launch's lean).
+    """
     air = ~s.contact.any(axis=1)
     edges = np.diff(np.r_[0, air.astype(int), 0])
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)  # ends: first loaded index
@@ -165,6 +190,11 @@ def detect_jumps(s: RunSeries) -> list[JumpSummary]:
         z_before = float(s.p_W_com[launch[0], 2]) if launch.size else float(s.p_W_com[a, 2])
         until = flights[j + 1][0] if j + 1 < len(flights) else len(s.t)
         touchdown = float(s.t[b]) if b < len(s.t) else None
+        if s.launches is not None and touchdown is not None:
+            t_next = s.t[until] if until < len(s.t) else np.inf
+            nxt = s.launches[(s.launches > touchdown) & (s.launches < t_next)]
+            if nxt.size:
+                until = max(int(np.searchsorted(s.t, nxt[0])), b + 1)
         window = slice(a, until)
         peak_tilt = float(s.tilt_deg[window].max())
         no_fall = touchdown is not None and not fallen[window].any()
