@@ -55,6 +55,10 @@ def test_the_graph_jumps_and_lands(run, tmp_path):
     assert 1.15 <= jumps[0]["takeoff"] <= 1.25  # plan takeoff 1.2 s
     assert jumps[0]["com_rise"] > 0.08 and jumps[0]["foot_clearance"] > 0.08, jumps  # in-process twin: 0.091, 0.120 m
     assert not bag["fallen"] and bag["standing_still_at_end"], json.dumps(bag)[:400]
+    # /cmd_jump has only the recorder's (wall-clock) log time; the review maps it onto the sim's
+    # stamps and scores the takeoff velocity against it (in place: 0 m/s).
+    (error,) = bag["takeoff_velocity_error_mps"]
+    assert abs(error) < 0.03, error
 
 
 def test_in_process_twin_gives_the_same_trace(run, tmp_path):

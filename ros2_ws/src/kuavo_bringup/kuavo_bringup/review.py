@@ -131,8 +131,15 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
             v_est[k] = pin.Quaternion(o.w, o.x, o.y, o.z).toRotationMatrix() @ [lin.x, lin.y, lin.z]
     command = None
     if counts.get("/cmd_jump"):
-        # Twist has no stamp: the log time is when the command was sent.
-        command = np.array([[t_log, m.linear.x, m.linear.y] for t_log, m in bag_io.timed_messages(bag, "/cmd_jump")])
+        # Twist has no stamp: the log time is when the command was sent, in the recorder's clock
+        # (wall time in the node graph, sim time in-process), mapped onto the sim's stamps through
+        # /ground_truth/odom's (log time, stamp) pairs.
+        timed = bag_io.timed_messages(bag, "/ground_truth/odom")
+        t_log = np.array([t for t, _ in timed])
+        t_sim = np.array([stamp_ns(m) for _, m in timed]) * 1e-9
+        command = np.array(
+            [[np.interp(t, t_log, t_sim), m.linear.x, m.linear.y] for t, m in bag_io.timed_messages(bag, "/cmd_jump")]
+        )
     tilt = np.degrees(np.arccos(np.clip(np.cos(rpy[:, 0]) * np.cos(rpy[:, 1]), -1.0, 1.0)))
     return RunSeries(
         launches=launch_starts(bag) if counts.get("/diagnostics") else None,
