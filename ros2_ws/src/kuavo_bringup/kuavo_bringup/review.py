@@ -166,7 +166,7 @@ def launch_starts(bag: Path) -> np.ndarray | None:
     header stamp, not the log time: the graph's recorder logs wall time."""
     starts, previous, seen = [], None, False
     for array in bag_io.messages(bag, "/diagnostics"):
-        t_stamp = array.header.stamp.sec + 1e-9 * array.header.stamp.nanosec
+        t_stamp = stamp_ns(array) * 1e-9
         for status in array.status:
             phase = next((kv.value for kv in status.values if kv.key == "phase"), None)
             if phase is None:
