@@ -89,7 +89,8 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
     for topic in ("/ground_truth/odom", "/joint_states"):
         if not counts.get(topic):
             raise ValueError(f"{bag} has no {topic} messages (topics: {sorted(counts)})")
-    odom = bag_io.messages(bag, "/ground_truth/odom")
+    timed_odom = bag_io.timed_messages(bag, "/ground_truth/odom")
+    odom = [m for _, m in timed_odom]
     joints = bag_io.messages(bag, "/joint_states")
     t_odom, t_joints = _stamps(odom), _stamps(joints)
     common, i_odom, i_joints = np.intersect1d(t_odom, t_joints, return_indices=True)
@@ -134,9 +135,8 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
         # Twist has no stamp: the log time is when the command was sent, in the recorder's clock
         # (wall time in the node graph, sim time in-process), mapped onto the sim's stamps through
         # /ground_truth/odom's (log time, stamp) pairs.
-        timed = bag_io.timed_messages(bag, "/ground_truth/odom")
-        t_log = np.array([t for t, _ in timed])
-        t_sim = np.array([stamp_ns(m) for _, m in timed]) * 1e-9
+        t_log = np.array([t for t, _ in timed_odom])
+        t_sim = t_odom * 1e-9
         command = np.array(
             [[np.interp(t, t_log, t_sim), m.linear.x, m.linear.y] for t, m in bag_io.timed_messages(bag, "/cmd_jump")]
         )
