@@ -139,21 +139,18 @@ def test_case1_sweep_smoke(tmp_path):
     assert (tmp_path / "case1.png").stat().st_size > 1000
 
 
-def test_review_ends_a_jump_where_the_next_launch_starts():
-    """With the supervisor's phases the review's jump window ends at the next launch, as the loop
-    counts it: the next launch's lean (here 40°) is not the landing's; without them it is."""
-    import dataclasses
-
-    from kuavo_bringup.review import RunSeries, detect_jumps
+def _two_jump_series(tilt=None):
+    """A synthetic 4 s series with flights at 1.0–1.3 s and 3.0–3.3 s (CoM v_x 0.4, then 0.9 m/s)."""
+    from kuavo_bringup.review import RunSeries
 
     t = np.arange(0.0, 4.0, 0.002)
     n = t.size
     air = ((t >= 1.0) & (t < 1.3)) | ((t >= 3.0) & (t < 3.3))
-    tilt = np.where((t >= 2.5) & (t < 3.0), 40.0, 10.0)  # the second launch leans
-    s = RunSeries(
+    tilt = np.full(n, 10.0) if tilt is None else tilt(t)
+    return RunSeries(
         t=t,
         p_W_com=np.c_[t * 0.1, np.zeros(n), np.full(n, 0.6)],
-        v_W_com=np.zeros((n, 3)),
+        v_W_com=np.c_[np.where(t < 2.0, 0.4, 0.9), np.zeros((n, 2))],
         base_height=np.full(n, 0.6),
         roll_deg=np.zeros(n),
         pitch_deg=tilt,
@@ -166,6 +163,35 @@ def test_review_ends_a_jump_where_the_next_launch_starts():
         t_est=None,
         command=None,
     )
+
+
+def test_review_scores_each_jump_against_its_own_takeoff_target():
+    """The node graph sends the second command (1.0 m/s) while the first jump launches (at 0.6 s,
+    before its takeoff at 1.0 s): the plans on /planner/reference say which jump is which; the
+    command in force at takeoff would charge the first jump with the second's command."""
+    import dataclasses
+
+    from kuavo_bringup.review import detect_jumps, summarize
+
+    s = dataclasses.replace(_two_jump_series(), command=np.array([[0.0, 0.5, 0.0], [0.6, 1.0, 0.0]]))
+    jumps = detect_jumps(s)
+    by_command = summarize(s, jumps)["takeoff_velocity_error_mps"]
+    np.testing.assert_allclose(by_command, [0.4 - 1.0, 0.9 - 1.0], atol=1e-12)
+    planned = dataclasses.replace(s, plan_targets=np.array([[0.5, 0.5], [2.5, 1.0]]))
+    np.testing.assert_allclose(summarize(planned, jumps)["takeoff_velocity_error_mps"], [-0.1, -0.1], atol=1e-12)
+    # a plan that starts after a takeoff is not that jump's; no target before the first plan
+    late = dataclasses.replace(s, plan_targets=np.array([[2.5, 1.0]]))
+    np.testing.assert_allclose(summarize(late, jumps)["takeoff_velocity_error_mps"], [-0.1], atol=1e-12)
+
+
+def test_review_ends_a_jump_where_the_next_launch_starts():
+    """With the supervisor's phases the review's jump window ends at the next launch, as the loop
+    counts it: the next launch's lean (here 40°) is not the landing's; without them it is."""
+    import dataclasses
+
+    from kuavo_bringup.review import detect_jumps
+
+    s = _two_jump_series(tilt=lambda t: np.where((t >= 2.5) & (t < 3.0), 40.0, 10.0))  # the second launch leans
     without = detect_jumps(s)
     with_phases = detect_jumps(dataclasses.replace(s, launches=np.array([0.3, 2.3])))
     assert [j.peak_tilt_deg for j in without] == [40.0, 10.0] and not without[0].landed

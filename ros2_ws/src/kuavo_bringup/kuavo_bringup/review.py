@@ -4,7 +4,9 @@ ROS-free: reads the bag with ``rosbags`` (node-graph bags and in-process bags ha
 same topics). From /ground_truth/odom and /joint_states at each common stamp, Pinocchio
 gives the whole-body CoM, its velocity (A_G q̇ / m) and the heel/toe heights; the feet's
 contact comes from /foot_contact/{l,r}_sole (normal force above ``CONTACT_FORCE``). The
-estimated velocity is /odom's, and a /cmd_jump stream (if any) is the command.
+estimated velocity is /odom's, and a /cmd_jump stream (if any) is the command; each jump's
+takeoff target is its plan's (/planner/reference, node-graph bags) or else the command in
+force at its takeoff.
 
 Jumps are found from the measured contact: a flight is both feet unloaded for at least
 ``MIN_FLIGHT``. Per jump the summary gives takeoff, touchdown, the CoM rise above its
@@ -33,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from cdm_planner import reference_codec
 from kuavo_bringup import bag_io
 from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, end_state, standing_still
 from kuavo_bringup.outcome import landed as outcome_landed
@@ -64,6 +67,7 @@ class RunSeries:
     t_est: np.ndarray | None
     command: np.ndarray | None  # (k, 3): t, v_x, v_y of /cmd_jump
     launches: np.ndarray | None = None  # [s] where the supervisor's phase turned to "launch" (/diagnostics)
+    plan_targets: np.ndarray | None = None  # (p, 2): t_start [s], takeoff v_x [m/s] of each /planner/reference
 
 
 @dataclass
@@ -143,6 +147,7 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
     tilt = np.degrees(np.arccos(np.clip(np.cos(rpy[:, 0]) * np.cos(rpy[:, 1]), -1.0, 1.0)))
     return RunSeries(
         launches=launch_starts(bag) if counts.get("/diagnostics") else None,
+        plan_targets=plan_targets(bag) if counts.get("/planner/reference") else None,
         t=t,
         p_W_com=com,
         v_W_com=vcom,
@@ -158,6 +163,15 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
         t_est=t_est,
         command=command,
     )
+
+
+def plan_targets(bag: Path) -> np.ndarray:
+    """(t_start [s], takeoff v_x [m/s]) of every plan on /planner/reference, from its metadata."""
+    rows = []
+    for msg in bag_io.messages(bag, "/planner/reference"):
+        _, meta = reference_codec.decode_channels(msg)
+        rows.append((float(meta["t_start"]), float(meta["takeoff_velocity_x"])))
+    return np.array(rows).reshape(-1, 2)
 
 
 def launch_starts(bag: Path) -> np.ndarray | None:
@@ -240,17 +254,39 @@ def summarize(s: RunSeries, jumps: list[JumpSummary]) -> dict:
         "peak_tilt_deg": float(s.tilt_deg.max()),
         "bounds": {"landed_tilt_deg": LANDED_TILT, "still_speed_mps": STILL_SPEED, "contact_force_N": CONTACT_FORCE},
     }
-    if s.command is not None and len(s.command):
-        # Tracking: the command is a takeoff velocity (the planner's target); per jump, the CoM's
-        # forward velocity at takeoff against the command in force then.
+    targets = jump_targets(s, jumps)
+    if targets is not None:
+        # Tracking: the command is a takeoff velocity; per jump, the CoM's forward velocity at
+        # takeoff against the velocity that jump was planned for.
         errors = []
-        for j in jumps:
-            active = s.command[s.command[:, 0] <= j.takeoff]
-            if active.size:
+        for j, target in zip(jumps, targets, strict=True):
+            if np.isfinite(target):
                 k = min(int(np.searchsorted(s.t, j.takeoff)), len(s.t) - 1)
-                errors.append(float(s.v_W_com[k, 0] - active[-1, 1]))
+                errors.append(float(s.v_W_com[k, 0] - target))
         summary["takeoff_velocity_error_mps"] = errors
     return summary
+
+
+def jump_targets(s: RunSeries, jumps: list[JumpSummary]) -> list[float] | None:
+    """The takeoff velocity each jump was planned for (NaN where none is known); None without commands.
+
+    The planner's plans (/planner/reference, in node-graph bags) say it exactly: the plan that
+    started last before the takeoff. Without them, the /cmd_jump in force at the takeoff: an
+    in-process bag writes each jump's command as the jump starts. (The node graph's commands
+    are not that: the planner queues each behind the jump executing, so a command sent during
+    a launch is the next jump's.)
+    """
+    if s.plan_targets is not None and len(s.plan_targets):
+        source = s.plan_targets
+    elif s.command is not None and len(s.command):
+        source = s.command[:, :2]
+    else:
+        return None
+    targets = []
+    for j in jumps:
+        before = source[source[:, 0] <= j.takeoff]
+        targets.append(float(before[-1, 1]) if before.size else float("nan"))
+    return targets
 
 
 def plot(s: RunSeries, jumps: list[JumpSummary], path: Path, title: str) -> None:
@@ -291,6 +327,9 @@ def plot(s: RunSeries, jumps: list[JumpSummary], path: Path, title: str) -> None
         ax[5].step(
             np.r_[s.command[:, 0], s.t[-1]], np.r_[s.command[:, 1], s.command[-1, 1]], where="post", label="command"
         )
+    targets = jump_targets(s, jumps)
+    if targets is not None:
+        ax[5].plot([j.takeoff for j in jumps], targets, "kx", label="each jump's takeoff target")
     ax[5].set_ylabel("v_x [m/s]")
     ax[5].set_xlabel("time [s]")
     for a in ax:
