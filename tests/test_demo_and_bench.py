@@ -24,25 +24,31 @@ def test_demo_drop_part_stands_and_writes_results(tmp_path):
 @pytest.mark.ros
 def test_demo_program(tmp_path):
     result = subprocess.run(
-        [str(REPO_ROOT / "kuavo"), "demo", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600
+        [str(REPO_ROOT / "kuavo"), "demo", "--out", str(tmp_path)], capture_output=True, text=True, timeout=1800
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "STANDING after the push" in result.stdout and "case3: 3/3 jumps landed" in result.stdout
-    assert "jump graph: 3/3 jumps landed, LANDED" in result.stdout
+    for part, n in (("case3-graph", 3), ("case2-graph", 2), ("case1-graph", 1)):
+        assert f"{part}: {n}/{n} jumps landed, LANDED" in result.stdout, result.stdout
     (run,) = tmp_path.glob("*-demo")
     assert {"summary.json", "drop.png"} <= {p.name for p in (run / "drop").iterdir()}
     assert (run / "stand-graph" / "bag" / "metadata.yaml").is_file()
     assert (run / "stand-graph" / "sim_summary.json").is_file()
     assert (run / "case3" / "bag" / "metadata.yaml").is_file() and (run / "case3" / "review.png").is_file()
-    assert (run / "jump-graph" / "bag" / "metadata.yaml").is_file() and (
-        run / "jump-graph" / "comparison.json"
-    ).is_file()
-    rows = json.loads((run / "summary.json").read_text())
-    assert [r["scenario"] for r in rows] == ["drop", "stand-graph", "jump-graph", "case3"] and all(
-        r["ok"] for r in rows
-    )
-    jumps = rows[3]["review"]["jumps"]
+    assert (run / "case3-graph" / "comparison.json").is_file()
+    for part in ("case3-graph", "case2-graph", "case1-graph"):
+        assert (run / part / "bag" / "metadata.yaml").is_file() and (run / part / "review.png").is_file(), part
+    rows = {r["scenario"]: r for r in json.loads((run / "summary.json").read_text())}
+    assert list(rows) == ["drop", "stand-graph", "case3-graph", "case2-graph", "case1-graph", "case3"]
+    assert all(r["ok"] for r in rows.values()), [name for name, r in rows.items() if not r["ok"]]
+    jumps = rows["case3"]["review"]["jumps"]
     assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.07 for j in jumps), jumps
+    # the shortened Case 2 goes forward at each command: 0.5 then 1.0 m/s, both about 0.1 m/s short
+    # at takeoff in-process (seed 0)
+    forward = rows["case2-graph"]["review"]
+    distances = [j["distance"] for j in forward["jumps"]]
+    assert len(distances) == 2 and distances[0] > 0.15 and distances[1] > 0.35, forward["jumps"]
+    assert all(-0.25 < e < 0.05 for e in forward["takeoff_velocity_error_mps"]), forward["takeoff_velocity_error_mps"]
     assert "ALL OK" in result.stdout and str(run) in result.stdout
 
 

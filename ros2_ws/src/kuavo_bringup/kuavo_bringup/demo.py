@@ -7,16 +7,19 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 2. ``stand-graph/`` (the node graph, each node its own process, lockstep): sim,
    estimator, ik_node, wbc_node and recorder stand 3 s through a 50 N push; the bag
    is reviewed;
-3. ``jump-graph/`` (the jumping node graph, 8 processes, lockstep): Case 3, three in-place
-   jumps with sensor noise on, commanded on /cmd_jump through planner_node → supervisor_node → mpc_node → ik_node →
-   wbc_node → sim_node; the bag is reviewed, and the same plan is run in-process
-   (``in-process/bag``) and compared tick by tick (``comparison.json``);
+3. the jumping node graph (8 processes, lockstep; jumps commanded on /cmd_jump through
+   planner_node → supervisor_node → mpc_node → ik_node → wbc_node → sim_node), one folder and
+   bag per scenario, each reviewed: ``case3-graph/``, Case 3's three in-place jumps with
+   sensor noise on, whose plans are also run in-process (``in-process/bag``) and compared
+   tick by tick (``comparison.json``); ``case2-graph/``, Case 2 shortened to the speeds it
+   lands, 0.5 then 1.0 m/s, noise on; ``case1-graph/``, Case 1's in-place jump with the
+   20 N·m pitch torque at the apex (``scenarios/case1.yaml``'s disturbance);
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
    (``review.png``, ``review.json``). Default: ``case3``, the paper's three in-place jumps
-   with sensor noise on; ``--paper`` adds Cases 2 and 1 (Case 2 lands its six jumps at 0.5
-   and 1.0 m/s, its 1.5 m/s jumps tilt past the 30° bound and its ninth, the first at
-   2.0 m/s, falls; Case 1 lands).
+   with sensor noise on; ``--paper`` adds Cases 2 and 1 in full (Case 2 lands its six jumps
+   at 0.5 and 1.0 m/s and one of its two at 1.5 m/s, whose other tilts past the 30° bound,
+   and falls in its ninth, the first at 2.0 m/s; Case 1 lands).
 
 Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
 robot ends standing in 1 and 2 and every jump of 3 and 4 landed.
@@ -28,6 +31,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
@@ -163,40 +167,103 @@ def run_graph_part(out: Path, duration: float = 3.0) -> dict:
     return {"scenario": "stand-graph", "ok": ok, "wall_s": r.wall_time, "rtf": s.get("rtf"), "review": reviewed}
 
 
-def run_jump_graph_part(out: Path) -> dict:
-    """Part 3: Case 3 (three in-place jumps, noise on) through the jumping node graph, reviewed and
-    compared in-process."""
+@dataclass(frozen=True)
+class GraphJumps:
+    """One jumping scenario of the demo's node-graph part.
+
+    Attributes:
+        name: the part's folder and row in the summary.
+        description: what it is, for the progress line.
+        velocities: the /cmd_jump forward velocities, one jump each [m/s].
+        rest: standing time after the last plan [s].
+        noise: sensor noise on.
+        disturbance: the scenario file whose (single) disturbance to apply, or None.
+        compare: also run the graph's plans in-process and compare tick by tick.
+    """
+
+    name: str
+    description: str
+    velocities: tuple[float, ...]
+    rest: float = 0.8
+    noise: bool = True
+    disturbance: str | None = None
+    compare: bool = False
+
+
+GRAPH_JUMPS = (
+    GraphJumps("case3-graph", "Case 3: three in-place jumps, sensor noise on", (0.0, 0.0, 0.0), compare=True),
+    GraphJumps(
+        "case2-graph",
+        "Case 2, shortened: forward jumps while /cmd_jump steps 0.5 -> 1.0 m/s, sensor noise on",
+        (0.5, 1.0),
+    ),
+    GraphJumps(
+        "case1-graph",
+        "Case 1: in-place jump, 20 N·m pitch torque on the torso for 0.1 s at the apex (CDM-MPC)",
+        (0.0,),
+        rest=1.0,
+        noise=False,
+        disturbance="case1",
+    ),
+)
+"""The jumping node graph's scenarios: Case 3, Case 2 up to the speeds it lands (its 1.5 m/s
+jumps tilt to the 30° bound and its 2.0 m/s jump falls, in-process too), Case 1 from its scenario
+file (``scenarios/case1.yaml``)."""
+
+
+def graph_scenario(part: GraphJumps):
+    """The :class:`JumpGraphScenario` of ``part``, its disturbance read from the scenario file."""
+    from kuavo_bringup.ros_scenarios import DisturbanceSpec, JumpGraphScenario
+    from kuavo_bringup.scenarios import load_scenario
+
+    disturbance = None
+    if part.disturbance is not None:
+        (d,) = load_scenario(part.disturbance).scenario.disturbances
+        disturbance = DisturbanceSpec(d.start_time, d.duration, tuple(d.force_W), tuple(d.torque_W))
+    return JumpGraphScenario(velocities=part.velocities, rest=part.rest, noise=part.noise, disturbance=disturbance)
+
+
+def run_jump_graph_part(part: GraphJumps, out: Path) -> dict:
+    """Part 3: one jumping scenario through the jumping node graph, reviewed (and, with
+    ``part.compare``, compared with the same plans in-process)."""
     from kuavo_bringup.graph_compare import run_in_process_twin
     from kuavo_bringup.jump_loop import JumpScenario
     from kuavo_bringup.review import review
-    from kuavo_bringup.ros_scenarios import JumpGraphScenario, run_jump_graph
+    from kuavo_bringup.ros_scenarios import run_jump_graph
 
-    scenario = JumpGraphScenario(velocities=(0.0, 0.0, 0.0), noise=True)
+    scenario = graph_scenario(part)
     n = len(scenario.velocities)
+    commands = ", ".join(f"{v:g}" for v in scenario.velocities)
     print(
-        "[demo] jumping node graph, Case 3: sim + estimator + planner + supervisor + mpc + ik + wbc + recorder, "
-        f"lockstep 500 Hz, sensor noise on; {n} × /cmd_jump v_x = 0 m/s, the first jump starts at "
-        f"t = {scenario.start} s ({scenario.duration:.1f} s of sim time; the planner re-solves each jump, ≈ 10 s)"
+        f"[demo] jumping node graph, {part.description}: sim + estimator + planner + supervisor + mpc + ik + wbc + "
+        f"recorder, lockstep 500 Hz; /cmd_jump v_x = {commands} m/s, the first jump starts at t = {scenario.start} s "
+        f"({scenario.duration:.1f} s of sim time; the planner re-solves each jump)"
     )
     r = run_jump_graph(scenario, out)
     s = r.sim_summary
     processes_ok = all(rc == 0 for rc in r.exit_codes.values())
     print(
         f"[demo] {s.get('ticks', 0)} ticks in {r.wall_time:.1f} s wall (sim RTF {s.get('rtf', 0):.2f}), "
-        f"command timeouts {s.get('timeouts')}, fallen: {s.get('fall_reason') or 'no'}"
+        f"command timeouts {s.get('timeouts')}, disturbances {s.get('disturbances')}, "
+        f"fallen: {s.get('fall_reason') or 'no'}"
     )
     reviewed = review(r.bag, quiet=True)[str(r.bag)]
-    twin = JumpScenario(rest=scenario.rest, noise=scenario.noise, seed=scenario.seed)
-    comparison = run_in_process_twin(r.bag, out / "in-process" / "bag", twin)
-    (out / "comparison.json").write_text(json.dumps(comparison.to_dict(), indent=2) + "\n")
-    errors = ", ".join(f"{k} {w.com:.1e} m" for k, w in comparison.windows.items())
-    print(f"[demo] graph vs in-process, largest CoM difference per phase: {errors}")
+    row = {"scenario": part.name}
+    if part.compare:
+        twin = JumpScenario(rest=scenario.rest, noise=scenario.noise, seed=scenario.seed)
+        comparison = run_in_process_twin(r.bag, out / "in-process" / "bag", twin)
+        (out / "comparison.json").write_text(json.dumps(comparison.to_dict(), indent=2) + "\n")
+        errors = ", ".join(f"{k} {w.com:.1e} m" for k, w in comparison.windows.items())
+        print(f"[demo] graph vs in-process, largest CoM difference per phase: {errors}")
+        row["comparison"] = comparison.to_dict()
     landed = sum(j["landed"] for j in reviewed["jumps"])
-    ok = processes_ok and not s.get("fallen", True) and landed == n and reviewed["standing_still_at_end"]
-    print(f"[demo] jump graph: {landed}/{n} jumps landed, {'LANDED' if ok else 'FAILED'}; review: {out / 'review.png'}")
+    disturbed = scenario.disturbance is None or s.get("disturbances") == 1
+    ok = processes_ok and disturbed and not s.get("fallen", True) and landed == n and reviewed["standing_still_at_end"]
+    print(
+        f"[demo] {part.name}: {landed}/{n} jumps landed, {'LANDED' if ok else 'FAILED'}; review: {out / 'review.png'}"
+    )
     report_graph_failure(r, reviewed, ok)
-    return {
-        "scenario": "jump-graph",
+    return row | {
         "ok": ok,
         "planned": n,
         "landed": int(landed),
@@ -204,7 +271,6 @@ def run_jump_graph_part(out: Path) -> dict:
         "wall_s": r.wall_time,
         "rtf": s.get("rtf"),
         "review": reviewed,
-        "comparison": comparison.to_dict(),
     }
 
 
@@ -282,7 +348,8 @@ def run_demo(
     rows = [{"scenario": "drop", "ok": drop["standing"]}]
     if graph:
         rows.append(run_graph_part(out / "stand-graph"))
-        rows.append(run_jump_graph_part(out / "jump-graph"))
+        for part in GRAPH_JUMPS:
+            rows.append(run_jump_graph_part(part, out / part.name))
     for name in scenarios:
         rows.append(run_jump_scenario(name, out / name))
     table = summary_table(rows)
