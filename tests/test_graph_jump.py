@@ -34,6 +34,9 @@ def test_every_stage_answers_every_tick(run):
     s = run.sim_summary
     print(f"\njump graph: wall {run.wall_time:.1f} s, RTF {s['rtf']:.2f}")
     assert s["ticks"] == 1650 and not s["fallen"] and s["timeouts"] == 0, s
+    # every node's console output is kept next to the bag
+    logs = {p.stem: p.read_text() for p in (run.out_dir / "logs").glob("*.log")}
+    assert set(logs) == set(run.exit_codes) and "lockstep mode" in logs["sim_node"], sorted(logs)
     counts = bag_io.counts_rosbags(run.bag)
     for topic in ("/supervisor/phase", "/odom", "/ik/reference", "/joint_commands"):
         assert counts[topic] == 1650, (topic, counts)

@@ -172,11 +172,20 @@ def run_hold_scenario(
     finally:
         # Stop the producers first; the estimator and the recorder drain their queues, then stop.
         codes = graph.stop(last=("estimator_node", "recorder_node"), drain=wait_for_recorder_idle if s.record else None)
+        write_logs(out, graph.output)
     summary_path = out / "sim_summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     return ScenarioResult(
         out, out / "bag" if s.record else None, summary, codes, time.perf_counter() - started, graph.output
     )
+
+
+def write_logs(out: Path, output: dict[str, list[str]]) -> None:
+    """Each node's console output (its log: rejections, timeouts, fallbacks) as ``out/logs/<node>.log``."""
+    logs = out / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    for name, lines in output.items():
+        (logs / f"{name}.log").write_text("".join(line + "\n" for line in lines))
 
 
 def wait_for_recorder_matched(graph: Graph, expected: list[TopicExpectation], timeout: float = 60.0) -> None:
@@ -405,6 +414,7 @@ def run_jump_graph(
         graph.wait_for_exit("sim_node", timeout=max(300.0, 60.0 * s.duration))
     finally:
         codes = graph.stop(last=("estimator_node", "recorder_node"), drain=wait_for_recorder_idle)
+        write_logs(out, graph.output)
     summary_path = out / "sim_summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     return ScenarioResult(out, out / "bag", summary, codes, time.perf_counter() - started, graph.output)
