@@ -156,10 +156,11 @@ def run_hold_scenario(
         # The observer sees a subscription in the graph before every publisher has matched it;
         # a reliable writer drops what it sends before the match (seen: 2 of 5000 /clock messages,
         # and under CI load the first 34 /ik/reference messages, missing from the bag). Wait until
-        # the recorder's subscriptions have matched their publishers, then give the writers' side
+        # every node's subscriptions have matched their publishers, then give the writers' side
         # of the match time before the clock starts.
-        if s.record:
-            wait_for_recorder_matched(graph, expectations(s))
+        reporting = ["sim_node"] + (["estimator_node"] if s.estimator else [])
+        reporting += ["ik_node", "wbc_node"] if s.controller == "wbc" else []  # the hold law has no diagnostics
+        wait_for_matched(graph, expectations(s), tuple(reporting) + ((RECORDER,) if s.record else ()))
         graph.spin(MATCH_SETTLE)
         if s.disturbance is not None:
             _send_disturbance(graph, s.disturbance)
@@ -188,19 +189,44 @@ def write_logs(out: Path, output: dict[str, list[str]]) -> None:
         (logs / f"{name}.log").write_text("".join(line + "\n" for line in lines))
 
 
-def wait_for_recorder_matched(graph: Graph, expected: list[TopicExpectation], timeout: float = 60.0) -> None:
-    """Wait until the recorder reports (``publishers:<topic>``) the expected publishers matched on each topic."""
+RECORDER = "recorder_node"
+
+
+def wait_for_matched(
+    graph: Graph, expected: list[TopicExpectation], nodes: tuple[str, ...], timeout: float = 60.0
+) -> None:
+    """Wait until each of ``nodes`` reports on /diagnostics (``publishers:<topic>``, see
+    :func:`~kuavo_description.ros_common.diagnostic`) that every subscription it has matched
+    the publishers ``expected`` lists for its topic.
+
+    The observer sees a subscription in the graph before every publisher has matched it, and a
+    reliable writer drops what it sends before the match: seen, 2 of 5000 /clock messages at
+    the recorder and, under load, tick 0's input at the ik_node, whose missing reference then
+    stalled the lockstep sim for its 30 s command timeout and gave that tick the fallback torque.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
 
     wanted = {e.topic: e.publishers for e in expected if e.publishers > 0}
-    matched: dict[str, int] = {}
+    matched: dict[str, dict[str, int]] = {}
 
     def on_diag(msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if status.name == "recorder_node":
-                for kv in status.values:
-                    if kv.key.startswith("publishers:"):
-                        matched[kv.key.removeprefix("publishers:")] = int(kv.value)
+            if status.name in nodes:
+                matched[status.name] = {
+                    kv.key.removeprefix("publishers:"): int(kv.value)
+                    for kv in status.values
+                    if kv.key.startswith("publishers:")
+                }
+
+    def short() -> dict[str, str]:
+        missing = {n: "no diagnostics" for n in nodes if n not in matched}
+        for node, topics in matched.items():
+            # the recorder subscribes to what it discovers: it must have every expected topic
+            required = wanted if node == RECORDER else {t: n for t, n in wanted.items() if t in topics}
+            for topic, count in required.items():
+                if topics.get(topic, 0) < count:
+                    missing[f"{node} {topic}"] = f"{topics.get(topic, 0)}/{count}"
+        return missing
 
     sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
     try:
@@ -208,10 +234,9 @@ def wait_for_recorder_matched(graph: Graph, expected: list[TopicExpectation], ti
         while time.monotonic() < deadline:
             graph.check_alive()
             graph.spin(0.1)
-            if all(matched.get(t, 0) >= n for t, n in wanted.items()):
+            if not short():
                 return
-        short = {t: f"{matched.get(t, 0)}/{n}" for t, n in wanted.items() if matched.get(t, 0) < n}
-        raise GraphError(f"recorder has not matched the publishers of {short} after {timeout:.0f} s")
+        raise GraphError(f"subscriptions have not matched their publishers after {timeout:.0f} s: {short()}")
     finally:
         graph.observer.destroy_subscription(sub)
 
@@ -328,6 +353,19 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
     ]
 
 
+JUMP_GRAPH_REPORTING = (
+    "sim_node",
+    "estimator_node",
+    "planner_node",
+    "supervisor_node",
+    "mpc_node",
+    "ik_node",
+    "wbc_node",
+    "recorder_node",
+)
+"""The jumping graph's nodes, all of which publish /diagnostics with their subscriptions' matches."""
+
+
 def jump_graph_expectations() -> list[TopicExpectation]:
     return [
         TopicExpectation("/joint_states", 1, 5),  # estimator, mpc, ik, wbc, recorder
@@ -370,7 +408,7 @@ def run_jump_graph(
     try:
         expected = jump_graph_expectations()
         graph.wait_until_up(expected, timeout=90.0)
-        wait_for_recorder_matched(graph, expected)
+        wait_for_matched(graph, expected, JUMP_GRAPH_REPORTING)
         graph.spin(MATCH_SETTLE)
         seen = {"odom": 0, "reference": 0}
         graph.subscribe(Odometry, "/odom", lambda _m: seen.__setitem__("odom", seen["odom"] + 1))

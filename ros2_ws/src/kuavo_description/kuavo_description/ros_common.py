@@ -67,11 +67,17 @@ def _field_doc(cls: type, dotted: str) -> str:
 
 
 def diagnostic(node: Node, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticArray:
-    """One DiagnosticStatus named after the node, stamped with the node clock."""
+    """One DiagnosticStatus named after the node, stamped with the node clock.
+
+    Besides ``values`` it carries ``publishers:<topic>``, the publishers each of the node's
+    subscriptions has matched: a reliable writer drops what it sends before the match, so a
+    lockstep runner starts the clock only once every reader has matched its writers.
+    """
     array = DiagnosticArray()
     array.header.stamp = node.get_clock().now().to_msg()
     status = DiagnosticStatus(level=level, name=node.get_name(), message=message, hardware_id="kuavo")
-    status.values = [KeyValue(key=k, value=_text(v)) for k, v in values.items()]
+    matched = {f"publishers:{sub.topic_name}": sub.get_publisher_count() for sub in node.subscriptions}
+    status.values = [KeyValue(key=k, value=_text(v)) for k, v in {**values, **matched}.items()]
     array.status = [status]
     return array
 

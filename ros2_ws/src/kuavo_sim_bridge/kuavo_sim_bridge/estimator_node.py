@@ -3,12 +3,14 @@
 Synchronises the three inputs by header stamp: when the joint states, the IMU
 and both foot wrenches of one tick are in, it runs one Kalman step
 (:mod:`kuavo_sim_bridge.estimator`) and publishes /odom with that stamp. It never
-subscribes to /ground_truth/odom.
+subscribes to /ground_truth/odom. /diagnostics (10 Hz): rejected and dropped ticks, and the
+publishers its subscriptions have matched.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
@@ -16,7 +18,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from kuavo_description.contact import sole_in_contact
-from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, run_node
+from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
 
@@ -38,12 +40,20 @@ class EstimatorNode(Node):
         self.reasons = ReasonLog(self)
         self.dropped = 0
         self.pub = self.create_publisher(Odometry, "/odom", STREAM_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(0.1, self._diagnostics)
         self.create_subscription(JointState, "/joint_states", lambda m: self._add(m, "joints"), STREAM_QOS)
         self.create_subscription(Imu, "/imu", lambda m: self._add(m, "imu"), STREAM_QOS)
         for sole in SOLES:
             self.create_subscription(
                 WrenchStamped, f"/foot_contact/{sole}", lambda m, s=sole: self._add(m, s), STREAM_QOS
             )
+
+    def _diagnostics(self) -> None:
+        level = DiagnosticStatus.WARN if self.rejected or self.dropped else DiagnosticStatus.OK
+        message = "estimating" if self.last_stamp is not None else "waiting for inputs"
+        values = {"rejected": self.rejected, "dropped": self.dropped, "pending": len(self.pending)}
+        self.diag_pub.publish(diagnostic(self, level, message, values))
 
     def _add(self, msg, key: str) -> None:
         stamp = codec.to_ns(msg.header.stamp)

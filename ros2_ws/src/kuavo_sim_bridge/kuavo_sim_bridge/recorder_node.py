@@ -107,9 +107,8 @@ class RecorderNode(Node):
 
     def _diagnostics(self) -> None:
         total = sum(self.counts.values())
-        matched = {f"publishers:{t}": sub.get_publisher_count() for t, sub in self.subscriptions_by_topic.items()}
         self.pub_diag.publish(
-            diagnostic(self, DiagnosticStatus.OK, f"{total} messages", {"total": total, **self.counts, **matched})
+            diagnostic(self, DiagnosticStatus.OK, f"{total} messages", {"total": total, **self.counts})
         )
 
     def _flush(self) -> None:

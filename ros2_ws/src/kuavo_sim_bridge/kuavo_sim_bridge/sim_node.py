@@ -20,6 +20,7 @@ node stops by itself after that much sim time and writes ``summary_path``.
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -223,10 +224,16 @@ class SimNode(Node):
     def run(self, executor: SingleThreadedExecutor) -> None:
         period = 1.0 / self.sim.config.control_rate_hz
         next_wall = None
+        last_paused_diagnostic = -math.inf
         while rclpy.ok():
             if self.paused and self.steps_requested == 0:
                 executor.spin_once(timeout_sec=0.05)
                 self.wall_start, next_wall = None, None
+                # paused, the ticks' diagnostics stop: publish them on the wall clock (a lockstep
+                # runner waits for /joint_commands' match in them before it starts the clock)
+                if time.perf_counter() - last_paused_diagnostic >= 1.0 / self.diagnostics_rate:
+                    last_paused_diagnostic = time.perf_counter()
+                    self._publish(self.pub_diag, self._diagnostics(), "/diagnostics")
                 continue
             if self.wall_start is None:
                 self.wall_start, self.sim_start = time.perf_counter(), self.sim.time
