@@ -47,7 +47,9 @@ def test_demo_program(tmp_path):
     # at takeoff in-process (seed 0)
     forward = rows["case2-graph"]["review"]
     distances = [j["distance"] for j in forward["jumps"]]
-    assert len(distances) == 2 and distances[0] > 0.15 and distances[1] > 0.35, forward["jumps"]
+    # plans 0.246 / 0.495 m, in-process 0.22–0.24 / 0.45–0.46 m; each jump's window ends where the
+    # next launch starts (scored over the next launch, the first was 0.318 m)
+    assert len(distances) == 2 and 0.15 < distances[0] < 0.28 and 0.35 < distances[1] < 0.55, forward["jumps"]
     assert all(-0.25 < e < 0.05 for e in forward["takeoff_velocity_error_mps"]), forward["takeoff_velocity_error_mps"]
     assert "ALL OK" in result.stdout and str(run) in result.stdout
 

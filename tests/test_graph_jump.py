@@ -11,6 +11,7 @@ after touchdown.
 
 import json
 
+import numpy as np
 import pytest
 from test_graph_wbc import last_diagnostics
 
@@ -62,6 +63,11 @@ def test_the_graph_jumps_and_lands(run, tmp_path):
     # stamps and scores the takeoff velocity against it (in place: 0 m/s).
     (error,) = bag["takeoff_velocity_error_mps"]
     assert abs(error) < 0.03, error
+    # The jump's launch in sim time, from /supervisor/phase (the graph's /diagnostics carry the
+    # nodes' wall-clock stamps): the plan's start, 0.5 s.
+    from kuavo_bringup.review import launch_starts
+
+    np.testing.assert_allclose(launch_starts(run.bag), [0.5], atol=0.002)
 
 
 def test_in_process_twin_gives_the_same_trace(run, tmp_path):

@@ -196,3 +196,39 @@ def test_review_ends_a_jump_where_the_next_launch_starts():
     with_phases = detect_jumps(dataclasses.replace(s, launches=np.array([0.3, 2.3])))
     assert [j.peak_tilt_deg for j in without] == [40.0, 10.0] and not without[0].landed
     assert [j.peak_tilt_deg for j in with_phases] == [10.0, 10.0] and with_phases[0].landed
+
+
+def test_review_takes_launches_from_the_supervisors_phase_topic(tmp_path):
+    """A graph bag's /diagnostics carry the nodes' wall-clock stamps; the launches come from
+    /supervisor/phase (sim time, one message per tick), here out of log order, as the graph's
+    recorder may write them. Without that topic the /diagnostics phases are used (in-process bags)."""
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from cdm_planner.phase_codec import phase_to_msg
+    from cdm_planner.supervisor import PhaseState
+    from kuavo_bringup.bag_writer import BagWriter
+    from kuavo_bringup.review import launch_starts
+
+    def diagnostics(t_stamp: float, phase: str) -> DiagnosticArray:
+        array = DiagnosticArray()
+        array.header.stamp = Time(sec=int(t_stamp), nanosec=round((t_stamp % 1) * 1e9))
+        status = DiagnosticStatus(name="supervisor_node")
+        status.values = [KeyValue(key="phase", value=phase)]
+        array.status = [status]
+        return array
+
+    ticks = [(0.0, "stance"), (0.5, "launch"), (1.0, "flight"), (1.3, "landing"), (2.5, "launch"), (2.7, "launch")]
+    wall = 1.8e9  # the graph's diagnostics stamps
+    both, diagnostics_only = tmp_path / "graph", tmp_path / "in_process"
+    with BagWriter(both) as bag:
+        for t, phase in ticks:
+            bag.write("/diagnostics", diagnostics(wall + t, phase), int((wall + t) * 1e9))
+        for n, (t, phase) in enumerate(reversed(ticks)):
+            state = PhaseState(stamp=t, phase=phase, contact=np.ones(2, bool))
+            bag.write("/supervisor/phase", phase_to_msg(state), int((wall + n) * 1e9))
+    with BagWriter(diagnostics_only) as bag:
+        for t, phase in ticks:
+            bag.write("/diagnostics", diagnostics(t, phase), round(t * 1e9))
+    np.testing.assert_allclose(launch_starts(both), [0.5, 2.5], atol=1e-9)
+    np.testing.assert_allclose(launch_starts(diagnostics_only), [0.5, 2.5], atol=1e-9)

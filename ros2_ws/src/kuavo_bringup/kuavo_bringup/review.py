@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from cdm_planner import reference_codec
+from cdm_planner.phase_codec import msg_to_phase
 from kuavo_bringup import bag_io
 from kuavo_bringup.outcome import LANDED_TILT, STILL_SPEED, end_state, standing_still
 from kuavo_bringup.outcome import landed as outcome_landed
@@ -66,7 +67,7 @@ class RunSeries:
     v_est: np.ndarray | None  # (m, 3) /odom linear velocity in the world, with t_est
     t_est: np.ndarray | None
     command: np.ndarray | None  # (k, 3): t, v_x, v_y of /cmd_jump
-    launches: np.ndarray | None = None  # [s] where the supervisor's phase turned to "launch" (/diagnostics)
+    launches: np.ndarray | None = None  # [s] where the supervisor's phase turned to "launch" (:func:`launch_starts`)
     plan_targets: np.ndarray | None = None  # (p, 2): t_start [s], takeoff v_x [m/s] of each /planner/reference
 
 
@@ -146,7 +147,7 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
         )
     tilt = np.degrees(np.arccos(np.clip(np.cos(rpy[:, 0]) * np.cos(rpy[:, 1]), -1.0, 1.0)))
     return RunSeries(
-        launches=launch_starts(bag) if counts.get("/diagnostics") else None,
+        launches=launch_starts(bag, counts),
         plan_targets=plan_targets(bag) if counts.get("/planner/reference") else None,
         t=t,
         p_W_com=com,
@@ -174,22 +175,39 @@ def plan_targets(bag: Path) -> np.ndarray:
     return np.array(rows).reshape(-1, 2)
 
 
-def launch_starts(bag: Path) -> np.ndarray | None:
-    """Stamps [s] at which a /diagnostics status with a ``phase`` value turns to "launch" (the
-    jump supervisor's, in-process and ``supervisor_node``); None if no status has one. The
-    header stamp, not the log time: the graph's recorder logs wall time."""
-    starts, previous, seen = [], None, False
-    for array in bag_io.messages(bag, "/diagnostics"):
-        t_stamp = stamp_ns(array) * 1e-9
-        for status in array.status:
-            phase = next((kv.value for kv in status.values if kv.key == "phase"), None)
-            if phase is None:
-                continue
-            seen = True
-            if phase == "launch" and previous != "launch":
-                starts.append(t_stamp)
-            previous = phase
-    return np.array(starts) if seen else None
+def launch_starts(bag: Path, counts: dict[str, int] | None = None) -> np.ndarray | None:
+    """Sim-time stamps [s] at which the jump supervisor's phase turns to "launch"; None if the
+    bag has no phases.
+
+    From /supervisor/phase where the bag has it (the node graph's ``supervisor_node``: one
+    message per control tick, ``stamp_ns`` the state tick it answers), else from /diagnostics
+    statuses with a ``phase`` value (the in-process recorder's, stamped in sim time). Not
+    from the graph's /diagnostics: its nodes stamp those with their own clock, wall time,
+    and a jump's window then never found the next launch (the first jump of a 0.5 → 1.0 m/s
+    graph run was scored over the next launch: 0.318 m instead of 0.223 m).
+    """
+    counts = bag_io.counts_rosbags(bag) if counts is None else counts
+    if counts.get("/supervisor/phase"):
+        phases = sorted((msg_to_phase(m) for m in bag_io.messages(bag, "/supervisor/phase")), key=lambda p: p[0])
+        ticks = [(stamp * 1e-9, state.phase) for stamp, state in phases]
+    elif counts.get("/diagnostics"):
+        ticks = [
+            (stamp_ns(array) * 1e-9, phase)
+            for array in bag_io.messages(bag, "/diagnostics")
+            for status in array.status
+            for phase in [next((kv.value for kv in status.values if kv.key == "phase"), None)]
+            if phase is not None
+        ]
+    else:
+        return None
+    if not ticks:
+        return None
+    starts, previous = [], None
+    for t_stamp, phase in ticks:
+        if phase == "launch" and previous != "launch":
+            starts.append(t_stamp)
+        previous = phase
+    return np.array(starts)
 
 
 def detect_jumps(s: RunSeries) -> list[JumpSummary]:
