@@ -57,18 +57,19 @@ def test_the_launch_leans_no_more_than_the_plan(trace):
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    # measured 9.1° (4.4° in flight); 12.1° before the torso led the landing and the in-place
+    # measured 7.6° (the launch's; 5.7° from takeoff on, 4.4° in flight); 9.1° before the IK's
+    # landing gain k_R_landing went from 1 to 3; 12.1° before the torso led the landing and the in-place
     # flight (5.0° in flight), 16.3° before the force-led WBC (16.2° in flight; 18.7° while
     # the plan leaned the torso 19°). It was < 15°
     # (13.1°) while the IK corrected the torso in flight with k_R = 10; that correction asks for
     # momentum the robot does not have, and the landings with it failed under noise
     # (momentum_ik.config.CmikConfig.k_R_flight).
-    assert trace.tilt_deg.max() < 12.0
+    assert trace.tilt_deg.max() < 10.0
     end = trace.t > trace.t[-1] - 0.3
     assert trace.contact[end].all()  # both feet down for the last 0.3 s
-    assert trace.tilt_deg[end].max() < 2.0  # measured 0.53°
+    assert trace.tilt_deg[end].max() < 2.0  # measured 0.12° (0.53° with k_R_landing 1)
     speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / 0.002
-    assert speed.max() < 0.05  # measured 0.0004 m/s
+    assert speed.max() < 0.05  # measured 0.0002 m/s
 
 
 def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):

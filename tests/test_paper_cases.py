@@ -35,9 +35,10 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
         )  # CoM rise, measured 0.089–0.096 m over seeds 0–11 (plan 0.101 m)
         assert jump.foot_clearance > 0.05  # measured 0.114–0.123 m (seeds 0–11)
         assert abs(jump.distance) < 0.05  # in place (measured −0.005 to −0.018 m, seeds 0–11)
-    # measured 6.6–10.3° over seeds 0–11 (11–15° before the torso led the landing and the
+    # measured 7.4–7.9° over seeds 0–11, the launches' (4.8–7.9° from takeoff on; 6.6–10.3° with
+    # the IK's landing gain k_R_landing at 1, 11–15° before the torso led the landing and the
     # in-place flight, 21–24° before the level-torso plans)
-    assert case3.tilt_deg.max() < 15.0
+    assert case3.tilt_deg.max() < 12.0
     assert standing_still(case3)
 
 
@@ -79,32 +80,31 @@ def case2():
     return run_jumps(load_scenario("case2").scenario)
 
 
-def test_case2_lands_the_jumps_at_0_5_and_1_0_m_per_s(case2):
-    """Fig. 7's sequence (noise on, seed 0): the three jumps at 0.5 m/s and the three at 1.0 land
-    by the issue's definition (no fall, peak tilt after takeoff below 30°, feet down; before the
-    force-led WBC the first at 1.0 m/s fell), and the two at 1.5 m/s come down without a fall,
-    tilted less than 36° (37–55° before the CMIK kept Eq. (19) exact up to the joints' velocity
-    limits and the torso weighed 3 in a forward flight)."""
+def test_case2_lands_the_jumps_at_0_5_1_0_and_1_5_m_per_s(case2):
+    """Fig. 7's sequence (noise on, seed 0): the three jumps at 0.5 m/s, the three at 1.0 and the
+    two at 1.5 land by the issue's definition (no fall, peak tilt after takeoff below 30°, feet
+    down). Before the force-led WBC the first at 1.0 m/s fell; before the IK's landing gain
+    ``k_R_landing`` went from 1 to 3 the 1.5 m/s jumps leaned back to 27–32° while standing up
+    (6 of 8 within the bound, seeds 0–3)."""
     from cdm_planner.library import TrajectoryLibrary
 
     library = TrajectoryLibrary.load()
     commands = load_scenario("case2").scenario.jumps[:8]
     assert commands == ("forward_0.5",) * 3 + ("forward_1.0",) * 3 + ("forward_1.5",) * 2
     assert len(case2.jumps) >= 9
-    for n, (jump, name) in enumerate(zip(case2.jumps[:8], commands, strict=True)):
+    for jump, name in zip(case2.jumps[:8], commands, strict=True):
         plan = library.trajectory(name)
-        # measured peak tilts 17–23° at 0.5 and 1.0 m/s (seed 0; 16–25° over seeds 0–3), 29.9
-        # and 31.9° at 1.5 m/s (27.2–31.9° over seeds 0–3)
-        assert jump.landed if n < 6 else jump.no_fall and jump.peak_tilt < 36.0, (name, jump.peak_tilt)
-        # measured 0.22–0.24 / 0.45–0.46 / 0.66 m of the plans' 0.246 / 0.495 / 0.746 m (seed 0)
+        # measured peak tilts 10–16° at 0.5 and 1.0 m/s and 17–23° at 1.5 m/s (seeds 0–3)
+        assert jump.landed and jump.peak_tilt < 26.0, (name, jump.peak_tilt)
+        # measured 0.22–0.24 / 0.45–0.46 / 0.65–0.66 m of the plans' 0.246 / 0.495 / 0.746 m (seed 0)
         assert jump.distance > 0.85 * (plan.r[-1, 0] - plan.r[0, 0]), (name, jump.distance)
 
 
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "Case 2: a 1.5 m/s jump can tilt up to 32° after takeoff (the landing bound is 30°) and "
-        "the first 2.0 m/s jump falls (README)"
+        "Case 2: the first 2.0 m/s jump leaves short of its plan (the launch's last 10 ms at the "
+        "hips' torque and speed limits) and falls (README)"
     ),
 )
 def test_case2_ten_forward_jumps_land(case2):

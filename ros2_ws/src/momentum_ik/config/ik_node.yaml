@@ -13,7 +13,7 @@ ik_node:
       k_r: 10.0            # Table II
       k_R: 1.0             # Table II
       k_R_flight: 1.0      # the same in flight, where the angular momentum is conserved
-      k_R_landing: 1.0     # the same in the landing phase (Table II's value)
+      k_R_landing: 3.0     # the same in the landing phase (Table II: 1; see CmikConfig)
       follow_time_constant: 0.1  # [s] its time constant
     landing:
       kp_xi: 0.1           # Table II

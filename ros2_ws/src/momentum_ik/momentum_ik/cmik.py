@@ -29,7 +29,7 @@ Choices the paper leaves open, written here once:
   world frame, where h lives. In flight (no contact point in stance) the angular augment
   uses ``k_R_flight`` (default 1): the angular momentum is conserved then, and an augment
   asks for momentum the robot does not have. In the landing phase (``landing``, set by the
-  jump stage) it uses ``k_R_landing`` (default 1, Table II).
+  jump stage) it uses ``k_R_landing`` (default 3; Table II: 1).
 * The foot constraint keeps the 5 independent rows per foot
   (:func:`momentum_ik.kinematics.independent_point_rows`); the 12 heel/toe rows have rank 10.
 * ρ^mpc is the MPC's contact points in stance and the landing controller's ρ^des in flight;

@@ -63,12 +63,20 @@ class CmikConfig:
             noise), seeds 0–3, jumps landed: 12/12 with 0 (peak tilt 23–40°), 12/12 with 1
             (21–24°), 4/12 with 3, 3/12 with 10.
         k_R_landing: the same gain from touchdown until the supervisor's landing phase ends
-            (Table II's value). A torso that lands tilted is then turned upright at the rate the
-            MPC's momentum plan allows, not pulled level by the IK: with 10, Case 1's draw (pitch
-            +20 N·m at the apex) touched down at 34°, the IK's torso reference went from 33° to
-            2° within 90 ms, the hips extended from 81° to −23° and the feet left the ground
-            (a fall). Case 1, 20 draws per magnitude, CDM: 17 / 12 / 2 of 20 land at 20 / 30 /
-            40 N·m with 10, 20 / 14 / 3 with 1.
+            (Table II: 1). In the landing the IK follows the measured configuration
+            (``follow_time_constant``), so this augment is what turns the torso upright while
+            the robot stands up. With 1 the forward landings leaned back as the hips extended:
+            Case 2 (noise, seeds 0–3), the 1.5 m/s jumps peaked at 27.2–31.9° (6 of 8 within
+            the 30° bound) and the 0.5 and 1.0 m/s jumps at 16–25°; with 3, 17.1–23.4° and
+            10.1–16.1°, all 32 of the first eight jumps land (2: 19.4–24.8°, all land;
+            forward_1.5 alone without noise: 31.7° with 1, 21.5° with 2, 18.0° with 3 and 5).
+            Case 3, seeds 0–11, peak tilt after takeoff: 4.8–7.9° with 3, 6.7–10.4° with 1.
+            Too strong pulls the torso level faster than the MPC's momentum plan turns it: with
+            10, Case 1's draw (pitch +20 N·m at the apex) touched down at 34°, the IK's torso
+            reference went from 33° to 2° within 90 ms, the hips extended from 81° to −23° and
+            the feet left the ground (a fall); Case 1, 20 draws per magnitude, CDM: 17 / 12 / 2
+            of 20 landed at 20 / 30 / 40 N·m with 10, 20 / 14 / 3 with 1 (an earlier round's
+            code).
         follow_time_constant: the time constant with which the IK's configuration relaxes onto
             the measured one in the phases :class:`~momentum_ik.jump_stage.JumpIk` follows [s]
             (0: put it there every tick, sensor noise and all).
@@ -98,7 +106,7 @@ class CmikConfig:
     k_r: float = 10.0
     k_R: float = 1.0
     k_R_flight: float = 1.0
-    k_R_landing: float = 1.0
+    k_R_landing: float = 3.0
     follow_time_constant: float = 0.1
     w_linear_momentum: float = 1.0
     w_angular_momentum: float = 1.0
