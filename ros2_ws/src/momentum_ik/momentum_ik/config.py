@@ -71,6 +71,9 @@ class CmikConfig:
             10.1–16.1°, all 32 of the first eight jumps land (2: 19.4–24.8°, all land;
             forward_1.5 alone without noise: 31.7° with 1, 21.5° with 2, 18.0° with 3 and 5).
             Case 3, seeds 0–11, peak tilt after takeoff: 4.8–7.9° with 3, 6.7–10.4° with 1.
+            The cost is beyond the paper's disturbance: Case 1 with CDM, 50 draws, at 30 N·m
+            60 % recover with 3, 64 % with 2, 74 % with 1 (landed 42 / 42 / 44 %); at 20 N·m
+            all 50 land with 1 and with 3.
             Too strong pulls the torso level faster than the MPC's momentum plan turns it: with
             10, Case 1's draw (pitch +20 N·m at the apex) touched down at 34°, the IK's torso
             reference went from 33° to 2° within 90 ms, the hips extended from 81° to −23° and
