@@ -63,7 +63,10 @@ def test_a_failed_graph_part_says_why(capsys):
         exit_codes={"sim_node": 0, "wbc_node": -15},
         output={
             "sim_node": ["fine"],
-            "wbc_node": ["WBC ready", "[graph_runner] still running 10 s later: sent SIGTERM"],
+            "wbc_node": [
+                "WBC ready",
+                "[graph_runner] still running 10 s later: sent SIGUSR1 (stack dump above), then SIGTERM",
+            ],
         },
         sim_summary={"fallen": False},
     )
@@ -74,7 +77,7 @@ def test_a_failed_graph_part_says_why(capsys):
     }
     report_graph_failure(r, reviewed, ok=False)
     said = capsys.readouterr().out
-    assert "wbc_node exited with -15" in said and "sent SIGTERM" in said and "sim_node" not in said
+    assert "wbc_node exited with -15" in said and "then SIGTERM" in said and "sim_node" not in said
     assert "does not end standing still" in said and "0.21" in said and "'right': False" in said
     report_graph_failure(r, reviewed, ok=True)
     assert capsys.readouterr().out == ""

@@ -29,6 +29,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from kuavo_description.model import package_share_dir
+from kuavo_description.ros_common import STACK_DUMP_SIGNAL
 
 
 def install_prefix() -> Path:
@@ -250,10 +251,18 @@ class Graph:
             deadline = time.monotonic() + wait
             while any(p.poll() is None for p in procs.values()) and time.monotonic() < deadline:
                 time.sleep(0.05)
-            for name, proc in procs.items():
+            stuck = {name: proc for name, proc in procs.items() if proc.poll() is None}
+            if stuck and sig == signal.SIGTERM:  # first the node's stack dump, into its own log
+                for proc in stuck.values():
+                    proc.send_signal(STACK_DUMP_SIGNAL)
+                time.sleep(0.5)
+            for name, proc in stuck.items():
                 if proc.poll() is None:
                     # In the node's own output, so a failure report that shows its tail says so.
-                    self.output[name].append(f"[graph_runner] still running {wait:.0f} s later: sent {sig.name}")
+                    dumped = f"{STACK_DUMP_SIGNAL.name} (stack dump above), then " if sig == signal.SIGTERM else ""
+                    self.output[name].append(
+                        f"[graph_runner] still running {wait:.0f} s later: sent {dumped}{sig.name}"
+                    )
                     proc.send_signal(sig)
         for proc in procs.values():
             proc.wait()

@@ -6,6 +6,8 @@ Part of the thin ROS layer (like the ``*_node.py`` files): it imports rclpy.
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import time
 from typing import Any, TypeVar
 
@@ -98,9 +100,21 @@ def spin(node: Node) -> None:
             raise
 
 
+STACK_DUMP_SIGNAL = signal.SIGUSR1
+"""A node prints every thread's Python stack on this signal (:func:`enable_stack_dump`)."""
+
+
+def enable_stack_dump() -> None:
+    """On :data:`STACK_DUMP_SIGNAL` print every thread's Python stack to stderr (``faulthandler``:
+    it works while the main thread is blocked in C code). The graph runner sends it to a node
+    still running 10 s after SIGINT, before SIGTERM, so the node's log says where it hung."""
+    faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
+
+
 def run_node(node_class: type[Node], args: list[str] | None = None, on_exit=None) -> None:
     """The Jazzy ``main``: init, construct, spin until SIGINT/SIGTERM, ``on_exit(node)``, clean up."""
     rclpy.init(args=args)
+    enable_stack_dump()
     node = None
     try:
         node = node_class()

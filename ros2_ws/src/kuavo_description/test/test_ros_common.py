@@ -36,3 +36,32 @@ def test_diagnostics_carry_each_subscriptions_matched_publishers():
         assert matched() == {"count": "3", "publishers:/a": "1", "publishers:/b": "0"}
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_a_node_prints_its_stacks_on_the_stack_dump_signal():
+    """What the graph runner sends a node that ignores SIGINT, before SIGTERM: the node's log then
+    shows where it hung, even in a blocking C call (here ``time.sleep``)."""
+    import subprocess
+    import sys
+
+    from kuavo_description.ros_common import STACK_DUMP_SIGNAL
+
+    code = (
+        "import time\n"
+        "from kuavo_description.ros_common import enable_stack_dump\n"
+        "enable_stack_dump()\n"
+        "print('ready', flush=True)\n"
+        "def hang():\n"
+        "    time.sleep(60)\n"
+        "hang()\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(STACK_DUMP_SIGNAL)
+        time.sleep(1.0)
+        assert proc.poll() is None  # the dump does not end the process
+    finally:
+        proc.kill()
+        _, err = proc.communicate(timeout=10)
+    assert "most recent call first" in err and "in hang" in err, err

@@ -39,7 +39,14 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, declare_config, diagnostic
+from kuavo_description.ros_common import (
+    LATCHED_QOS,
+    STREAM_QOS,
+    ReasonLog,
+    declare_config,
+    diagnostic,
+    enable_stack_dump,
+)
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
 from kuavo_sim_bridge.simulation import CommandRejected, DisturbanceRejected, KuavoSim
@@ -284,6 +291,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
+    enable_stack_dump()
     node = None
     try:
         node = SimNode()
