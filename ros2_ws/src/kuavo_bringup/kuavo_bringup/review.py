@@ -191,13 +191,12 @@ def launch_starts(bag: Path, counts: dict[str, int] | None = None) -> np.ndarray
         phases = sorted((msg_to_phase(m) for m in bag_io.messages(bag, "/supervisor/phase")), key=lambda p: p[0])
         ticks = [(stamp * 1e-9, state.phase) for stamp, state in phases]
     elif counts.get("/diagnostics"):
-        ticks = [
-            (stamp_ns(array) * 1e-9, phase)
-            for array in bag_io.messages(bag, "/diagnostics")
-            for status in array.status
-            for phase in [next((kv.value for kv in status.values if kv.key == "phase"), None)]
-            if phase is not None
-        ]
+        ticks = []
+        for array in bag_io.messages(bag, "/diagnostics"):
+            for status in array.status:
+                phase = next((kv.value for kv in status.values if kv.key == "phase"), None)
+                if phase is not None:
+                    ticks.append((stamp_ns(array) * 1e-9, phase))
     else:
         return None
     if not ticks:

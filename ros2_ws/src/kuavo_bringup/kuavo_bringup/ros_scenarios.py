@@ -353,19 +353,6 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
     ]
 
 
-JUMP_GRAPH_REPORTING = (
-    "sim_node",
-    "estimator_node",
-    "planner_node",
-    "supervisor_node",
-    "mpc_node",
-    "ik_node",
-    "wbc_node",
-    "recorder_node",
-)
-"""The jumping graph's nodes, all of which publish /diagnostics with their subscriptions' matches."""
-
-
 def jump_graph_expectations() -> list[TopicExpectation]:
     return [
         TopicExpectation("/joint_states", 1, 5),  # estimator, mpc, ik, wbc, recorder
@@ -408,7 +395,7 @@ def run_jump_graph(
     try:
         expected = jump_graph_expectations()
         graph.wait_until_up(expected, timeout=90.0)
-        wait_for_matched(graph, expected, JUMP_GRAPH_REPORTING)
+        wait_for_matched(graph, expected, tuple(graph.processes))  # every node of this graph reports
         graph.spin(MATCH_SETTLE)
         seen = {"odom": 0, "reference": 0}
         graph.subscribe(Odometry, "/odom", lambda _m: seen.__setitem__("odom", seen["odom"] + 1))

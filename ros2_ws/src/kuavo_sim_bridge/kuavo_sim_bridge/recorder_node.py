@@ -65,7 +65,6 @@ class RecorderNode(Node):
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
-        self.subscriptions_by_topic = {}
         self.create_timer(discovery_period, self._discover)
         self.create_timer(flush_period, self._flush)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -96,9 +95,7 @@ class RecorderNode(Node):
                 offered_qos_profiles=[offered_qos(latched)],
             )
             self.counts[topic] = 0
-            self.subscriptions_by_topic[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._write(t, data), qos, raw=True
-            )
+            self.create_subscription(cls, topic, lambda data, t=topic: self._write(t, data), qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]{' (latched)' if latched else ''}")
 
     def _write(self, topic: str, data: bytes) -> None:
