@@ -50,8 +50,8 @@ def test_a_node_prints_its_stacks_on_the_stack_dump_signal():
         "import time\n"
         "from kuavo_description.ros_common import enable_stack_dump\n"
         "enable_stack_dump()\n"
-        "print('ready', flush=True)\n"
         "def hang():\n"
+        "    print('ready', flush=True)\n"  # inside hang(): the signal cannot come before it
         "    time.sleep(60)\n"
         "hang()\n"
     )
