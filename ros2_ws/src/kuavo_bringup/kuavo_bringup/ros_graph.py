@@ -26,10 +26,9 @@ from pathlib import Path
 from typing import TextIO
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
 from kuavo_description.model import package_share_dir
-from kuavo_description.ros_common import STACK_DUMP_SIGNAL
+from kuavo_description.ros_common import STACK_DUMP_SIGNAL, make_executor
 
 
 def install_prefix() -> Path:
@@ -108,7 +107,7 @@ class Graph:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.observer = rclpy.create_node("graph_runner", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(context=self.context)
         self.executor.add_node(self.observer)
 
     # -- processes --------------------------------------------------------------------

@@ -7,6 +7,7 @@ Part of the thin ROS layer (like the ``*_node.py`` files): it imports rclpy.
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import time
 from typing import Any, TypeVar
@@ -15,7 +16,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -84,15 +86,49 @@ def diagnostic(node: Node, level: bytes, message: str, values: dict[str, Any]) -
     return array
 
 
-def spin(node: Node) -> None:
-    """``rclpy.spin`` that ends quietly on SIGINT/SIGTERM.
+EXECUTOR_ENV = "KUAVO_EXECUTOR"
+"""Environment variable naming the nodes' executor: ``events`` (the default) or ``single``."""
+
+
+def make_executor(context: Context | None = None, kind: str | None = None) -> Executor:
+    """The executor every node and the graph runner spin: rclpy's ``EventsExecutor`` where the
+    installed rclpy has it (Jazzy's 7.1 does, under ``rclpy.experimental``), else the
+    ``SingleThreadedExecutor``; ``KUAVO_EXECUTOR=single`` picks the latter anyway, and so does
+    ``kind="single"`` (``kind`` overrides the environment).
+
+    The events executor dispatches from C++ instead of rebuilding a wait set in Python for
+    every message; the lockstep graph, whose rate rclpy's per-message cost limits, ran 1.6–1.9×
+    faster with it (README, benchmarks). Spin it with :meth:`spin_once` in a loop: its
+    ``spin()`` ran no timers and ignored SIGINT in rclpy 7.1.5. A node that creates entities
+    inside a callback needs the single-threaded one: the recorder, which subscribes to each
+    topic from a timer as it appears, stalled on the events executor after its first
+    subscription (once in 16 graph tests), in ``spin_once`` and deaf to SIGINT.
+    """
+    choice = kind or os.environ.get(EXECUTOR_ENV, "events")
+    if choice not in ("events", "single"):
+        raise ValueError(f"the executor must be 'events' or 'single' ({EXECUTOR_ENV}), got {choice!r}")
+    if choice == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(node: Node, executor_kind: str | None = None) -> None:
+    """Spin ``node`` on :func:`make_executor` (of ``executor_kind``) until SIGINT/SIGTERM, ending quietly.
 
     rclpy can raise ``RCLError`` ("context is not valid") instead of
     ``ExternalShutdownException`` when a signal shuts the context down while the
     executor builds its wait set; that is a shutdown, not a failure.
     """
+    executor = make_executor(kind=executor_kind)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
@@ -111,14 +147,17 @@ def enable_stack_dump() -> None:
     faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
 
 
-def run_node(node_class: type[Node], args: list[str] | None = None, on_exit=None) -> None:
-    """The Jazzy ``main``: init, construct, spin until SIGINT/SIGTERM, ``on_exit(node)``, clean up."""
+def run_node(
+    node_class: type[Node], args: list[str] | None = None, on_exit=None, executor_kind: str | None = None
+) -> None:
+    """The Jazzy ``main``: init, construct, spin (on :func:`make_executor` of ``executor_kind``)
+    until SIGINT/SIGTERM, ``on_exit(node)``, clean up."""
     rclpy.init(args=args)
     enable_stack_dump()
     node = None
     try:
         node = node_class()
-        spin(node)
+        spin(node, executor_kind)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -65,3 +65,64 @@ def test_a_node_prints_its_stacks_on_the_stack_dump_signal():
         proc.kill()
         _, err = proc.communicate(timeout=10)
     assert "most recent call first" in err and "in hang" in err, err
+
+
+def test_the_executor_follows_the_environment(monkeypatch):
+    from rclpy.executors import SingleThreadedExecutor
+
+    from kuavo_description.ros_common import EXECUTOR_ENV, make_executor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=random.randint(100, 200))
+    try:
+        monkeypatch.setenv(EXECUTOR_ENV, "single")
+        assert isinstance(make_executor(context), SingleThreadedExecutor)
+        monkeypatch.delenv(EXECUTOR_ENV)
+        assert type(make_executor(context)).__name__ == "EventsExecutor"  # rclpy 7.1 has it
+        assert isinstance(make_executor(context, kind="single"), SingleThreadedExecutor)
+        monkeypatch.setenv(EXECUTOR_ENV, "multi")
+        with pytest.raises(ValueError, match="must be 'events' or 'single'"):
+            make_executor(context)
+    finally:
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
+    """``run_node`` on either executor fires timers and returns on SIGINT: the events executor's
+    own ``spin()`` did neither (rclpy 7.1.5), so ``spin`` loops on ``spin_once``."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import threading
+
+    from kuavo_description.ros_common import EXECUTOR_ENV
+
+    code = (
+        "from rclpy.node import Node\n"
+        "from kuavo_description.ros_common import run_node\n"
+        "class Ticker(Node):\n"
+        "    def __init__(self):\n"
+        "        super().__init__('ticker')\n"
+        "        self.n = 0\n"
+        "        self.create_timer(0.02, self.tick)\n"
+        "    def tick(self):\n"
+        "        self.n += 1\n"
+        "        if self.n == 5:\n"
+        "            print('five ticks', flush=True)\n"
+        "run_node(Ticker, on_exit=lambda node: print('exit after', node.n, 'ticks', flush=True))\n"
+    )
+    env = dict(os.environ, **{EXECUTOR_ENV: executor, "ROS_DOMAIN_ID": str(random.randint(100, 200))})
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
+    watchdog = threading.Timer(30.0, proc.kill)  # no ticks: readline() returns "" instead of blocking
+    watchdog.start()
+    try:
+        assert proc.stdout.readline().strip() == "five ticks"
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=10)
+    finally:
+        watchdog.cancel()
+        proc.kill()
+    assert proc.returncode == 0
+    assert out.startswith("exit after")

@@ -122,7 +122,8 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run_node(RecorderNode, args, on_exit=RecorderNode.close)
+    # It subscribes from a timer callback as topics appear, which stalled the events executor.
+    run_node(RecorderNode, args, on_exit=RecorderNode.close, executor_kind="single")
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -46,6 +46,7 @@ from kuavo_description.ros_common import (
     declare_config,
     diagnostic,
     enable_stack_dump,
+    make_executor,
 )
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
@@ -197,7 +198,7 @@ class SimNode(Node):
         wall = time.perf_counter() - self.wall_start
         return (self.sim.time - self.sim_start) / wall if wall > 0 else 0.0
 
-    def choose_command(self, stamp: int, executor: SingleThreadedExecutor) -> np.ndarray:
+    def choose_command(self, stamp: int, executor: Executor) -> np.ndarray:
         if self.mode == "lockstep":
             deadline = time.perf_counter() + self.command_timeout
             while stamp not in self.commands and rclpy.ok():
@@ -228,7 +229,7 @@ class SimNode(Node):
         self.commands.clear()
         return self.last_command[1]
 
-    def run(self, executor: SingleThreadedExecutor) -> None:
+    def run(self, executor: Executor) -> None:
         period = 1.0 / self.sim.config.control_rate_hz
         next_wall = None
         last_paused_diagnostic = -math.inf
@@ -295,7 +296,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = SimNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
