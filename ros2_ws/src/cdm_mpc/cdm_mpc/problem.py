@@ -39,6 +39,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import nnls  # at import, not in the first launch's solve: it takes ≈ 1 s
 
 from cdm_mpc.inertia_model import InertiaModelConfig
 from kuavo_description.typed_config import ConfigError
@@ -224,8 +225,6 @@ INTERIOR = 1.0  # [N] margin of an initial β from its bound
 def initial_inputs(reference: MpcReference, edges: np.ndarray, mass: float) -> np.ndarray:
     """u_0 … u_{N−1} to start a solver from: the reference forces as pyramid coefficients
     (non-negative least squares per point), else the weight shared by the points in contact."""
-    from scipy.optimize import nnls
-
     contact = np.asarray(reference.contact, dtype=bool)
     n = contact.shape[0] - 1
     u = np.zeros((n, NU))
