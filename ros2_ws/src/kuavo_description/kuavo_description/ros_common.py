@@ -97,7 +97,7 @@ def make_executor(context: Context | None = None, kind: str | None = None) -> Ex
     ``kind="single"`` (``kind`` overrides the environment).
 
     The events executor dispatches from C++ instead of rebuilding a wait set in Python for
-    every message; the lockstep graph, whose rate rclpy's per-message cost limits, ran 1.5–2.2×
+    every message; the lockstep graph, whose rate rclpy's per-message cost limits, ran ≈ 1.5×
     faster with it (README, benchmarks). Spin it with :meth:`spin_once` in a loop: its
     ``spin()`` ran no timers and ignored SIGINT in rclpy 7.1.5. A node that creates entities
     inside a callback needs the single-threaded one: the recorder, which subscribes to each
