@@ -10,6 +10,7 @@ import faulthandler
 import os
 import signal
 import time
+from collections.abc import Callable
 from typing import Any, TypeVar
 
 import rclpy
@@ -117,23 +118,10 @@ def make_executor(context: Context | None = None, kind: str | None = None) -> Ex
     return SingleThreadedExecutor(context=context)
 
 
-def spin(node: Node, executor_kind: str | None = None) -> None:
-    """Spin ``node`` on :func:`make_executor` (of ``executor_kind``) until SIGINT/SIGTERM, ending quietly.
-
-    rclpy can raise ``RCLError`` ("context is not valid") instead of
-    ``ExternalShutdownException`` when a signal shuts the context down while the
-    executor builds its wait set; that is a shutdown, not a failure.
-    """
-    executor = make_executor(kind=executor_kind)
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
+def spin(node: Node, executor: Executor) -> None:
+    """Spin until the context shuts down (SIGINT/SIGTERM), one ``spin_once`` at a time."""
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=0.1)
 
 
 STACK_DUMP_SIGNAL = signal.SIGUSR1
@@ -148,18 +136,32 @@ def enable_stack_dump() -> None:
 
 
 def run_node(
-    node_class: type[Node], args: list[str] | None = None, on_exit=None, executor_kind: str | None = None
+    node_class: type[Node],
+    args: list[str] | None = None,
+    on_exit: Callable[[Node], None] | None = None,
+    executor_kind: str | None = None,
+    run: Callable[[Node, Executor], None] = spin,
 ) -> None:
-    """The Jazzy ``main``: init, construct, spin (on :func:`make_executor` of ``executor_kind``)
-    until SIGINT/SIGTERM, ``on_exit(node)``, clean up."""
+    """The Jazzy ``main``: init, construct, ``run(node, executor)`` (default :func:`spin`, on
+    :func:`make_executor` of ``executor_kind``) until SIGINT/SIGTERM, ``on_exit(node)``, clean up.
+
+    rclpy can raise ``RCLError`` ("context is not valid") instead of
+    ``ExternalShutdownException`` when a signal shuts the context down while the
+    executor builds its wait set; that is a shutdown, not a failure.
+    """
     rclpy.init(args=args)
     enable_stack_dump()
     node = None
     try:
         node = node_class()
-        spin(node, executor_kind)
+        executor = make_executor(kind=executor_kind)
+        executor.add_node(node)
+        run(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             if on_exit is not None:

@@ -30,9 +30,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -45,8 +44,7 @@ from kuavo_description.ros_common import (
     ReasonLog,
     declare_config,
     diagnostic,
-    enable_stack_dump,
-    make_executor,
+    run_node,
 )
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
@@ -290,28 +288,15 @@ class SimNode(Node):
         }
 
 
+def write_summary(node: SimNode) -> None:
+    summary = node.summary()
+    node.get_logger().info("summary " + json.dumps(summary))
+    if node.summary_path:
+        Path(node.summary_path).write_text(json.dumps(summary, indent=2) + "\n")
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    enable_stack_dump()
-    node = None
-    try:
-        node = SimNode()
-        executor = make_executor()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:  # a signal shut the context down inside spin_once: a shutdown, not a failure
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            summary = node.summary()
-            node.get_logger().info("summary " + json.dumps(summary))
-            if node.summary_path:
-                Path(node.summary_path).write_text(json.dumps(summary, indent=2) + "\n")
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(SimNode, args, on_exit=write_summary, run=SimNode.run)  # its own loop: the sim steps the clock
 
 
 if __name__ == "__main__":
