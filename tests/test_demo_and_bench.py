@@ -154,6 +154,18 @@ def test_ik_and_wbc_benchmarks_run_quick():
     assert records[3].reference_median > 0  # OSQP on the same QPs
 
 
+@pytest.mark.ros
+def test_dds_benchmark_times_publishes_and_hops_and_stops_its_helpers():
+    from kuavo_bringup.benchmarks import BENCHMARKS
+
+    records = BENCHMARKS["dds"](True)
+    names = [r.name for r in records]
+    assert names == ["dds.publish_joint_state", "dds.publish_odometry", "dds.publish_plan", "dds.hop"]
+    assert all(r.unit == "us" and r.n == 100 and 0 < r.median <= r.p99 < 1e6 for r in records)
+    helpers = subprocess.run(["pgrep", "-f", "kuavo_bringup.ros_bench"], capture_output=True, text=True)
+    assert helpers.stdout == "", f"helper processes left running: {helpers.stdout}"
+
+
 def test_time_calls_runs_the_untimed_setup_before_every_call():
     from kuavo_bringup.timing import time_calls
 

@@ -451,6 +451,20 @@ def bench_loop(quick: bool) -> list[BenchResult]:
     return results
 
 
+def bench_dds(quick: bool) -> list[BenchResult]:
+    """The middleware's cost per message with the graph's QoS and executor
+    (:mod:`kuavo_bringup.ros_bench`): publish time per kind, and one lockstep hop."""
+    from kuavo_bringup.ros_bench import FAN_OUT, measure
+
+    samples = measure(n=100 if quick else 1000)
+    publish = f"publish() with {FAN_OUT} subscriber processes, reliable, the graph's QoS"
+    hop = "JointState to an echo process and back, half the round trip (rclpy dispatch included)"
+    return [
+        summarise(f"dds.{key}", times, unit="us", notes=hop if key == "hop" else publish)
+        for key, times in samples.items()
+    ]
+
+
 BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "model": bench_model,
     "sim": bench_sim,
@@ -459,4 +473,5 @@ BENCHMARKS: dict[str, Callable[[bool], list[BenchResult]]] = {
     "ik": bench_ik,
     "wbc": bench_wbc,
     "loop": bench_loop,
+    "dds": bench_dds,
 }

@@ -1,0 +1,139 @@
+"""The middleware's cost per message, as the node graph pays it (``./kuavo bench dds``).
+
+ROS layer (rclpy). With the graph's QoS (:data:`~kuavo_description.ros_common.STREAM_QOS`)
+and executor (:func:`~kuavo_description.ros_common.make_executor`), on the installed RMW:
+
+* the time one ``publish()`` takes, for the graph's three kinds of per-tick message
+  (``/joint_states``-sized JointState, ``/odom``'s Odometry, an ``/mpc/plan``-sized
+  Float64MultiArray), each read by ``FAN_OUT`` subscriber processes;
+* one lockstep hop: a JointState to an echo process and back, half the round trip,
+  which includes both processes' rclpy dispatch.
+
+The lockstep graph makes about ten such hops and ten publishes per control tick, so
+these numbers bound what the graph's real-time factor can be on a machine.
+
+Run as a module, it is the helper process: ``python -m kuavo_bringup.ros_bench sink|echo``.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from array import array
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from kuavo_description.ros_common import STREAM_QOS, make_executor
+
+FAN_OUT = 3
+"""Subscriber processes per published topic (``/joint_states`` has four in the graph)."""
+PREFIX = "/kuavo_bench"
+PLAN_SIZE = 4040  # doubles in one /mpc/plan (101 knots)
+
+
+def messages() -> dict[str, object]:
+    """One message of each kind, filled to the graph's sizes."""
+    joints = JointState(name=[f"joint_{i}" for i in range(10)])
+    joints.position = joints.velocity = joints.effort = [0.1 * i for i in range(10)]
+    plan = Float64MultiArray(data=array("d", np.linspace(0.0, 1.0, PLAN_SIZE)))
+    return {"joint_state": joints, "odometry": Odometry(), "plan": plan}
+
+
+def _helper(role: str, lifetime: float) -> None:
+    """A sink counts every kind of message; an echo sends each ping back."""
+    context = Context()
+    rclpy.init(context=context)
+    node = Node(f"kuavo_bench_{role}", context=context)
+    if role == "sink":
+        for kind, msg in messages().items():
+            node.create_subscription(type(msg), f"{PREFIX}/{kind}", lambda _: None, STREAM_QOS)
+    else:
+        pong = node.create_publisher(JointState, f"{PREFIX}/pong", STREAM_QOS)
+        node.create_subscription(JointState, f"{PREFIX}/ping", pong.publish, STREAM_QOS)
+    executor = make_executor(context)
+    executor.add_node(node)
+    end = time.monotonic() + lifetime
+    try:
+        while context.ok() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def _wait_for(condition, timeout: float, what: str) -> None:
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end:
+            raise RuntimeError(f"dds benchmark: {what} not matched after {timeout:.0f} s")
+        time.sleep(0.05)
+
+
+def measure(n: int, lifetime: float = 300.0) -> dict[str, np.ndarray]:
+    """Publish times per kind (n each, 1 ms apart) and n hop times [s]."""
+    helpers = [
+        subprocess.Popen([sys.executable, "-m", "kuavo_bringup.ros_bench", role, str(lifetime)])
+        for role in ["sink"] * FAN_OUT + ["echo"]
+    ]
+    context = Context()
+    rclpy.init(context=context)
+    node = Node("kuavo_bench_publisher", context=context)
+    executor = make_executor(context)
+    executor.add_node(node)
+    try:
+        samples: dict[str, np.ndarray] = {}
+        for kind, msg in messages().items():
+            pub = node.create_publisher(type(msg), f"{PREFIX}/{kind}", STREAM_QOS)
+            _wait_for(lambda pub=pub: pub.get_subscription_count() >= FAN_OUT, 60.0, f"{kind}'s sinks")
+            time.sleep(0.5)  # the reliable writers' handshakes
+            times = np.empty(n + 20)
+            for i in range(len(times)):
+                t0 = time.perf_counter()
+                pub.publish(msg)
+                times[i] = time.perf_counter() - t0
+                time.sleep(0.001)
+            samples[f"publish_{kind}"] = times[20:]
+        answered: list[float] = []
+        node.create_subscription(
+            JointState, f"{PREFIX}/pong", lambda _: answered.append(time.perf_counter()), STREAM_QOS
+        )
+        ping = node.create_publisher(JointState, f"{PREFIX}/ping", STREAM_QOS)
+        echo_up = lambda: ping.get_subscription_count() >= 1 and node.count_publishers(f"{PREFIX}/pong") >= 1  # noqa: E731
+        _wait_for(echo_up, 60.0, "the echo")
+        time.sleep(0.5)
+        hops = []
+        msg = messages()["joint_state"]
+        for i in range(-20, n):  # 20 unmeasured round trips first: the pong's match may lag the ping's
+            before, t0 = len(answered), time.perf_counter()
+            ping.publish(msg)
+            while len(answered) == before and time.perf_counter() < t0 + 1.0:
+                executor.spin_once(timeout_sec=0.01)
+            if len(answered) == before and i >= 0:
+                raise RuntimeError("dds benchmark: the echo did not answer within 1 s")
+            if i >= 0:
+                hops.append((answered[-1] - t0) / 2)
+        samples["hop"] = np.array(hops)
+        return samples
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for proc in helpers:
+            proc.terminate()
+        for proc in helpers:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+if __name__ == "__main__":
+    _helper(sys.argv[1], float(sys.argv[2]))
