@@ -100,10 +100,10 @@ def make_executor(context: Context | None = None, kind: str | None = None) -> Ex
     The events executor dispatches from C++ instead of rebuilding a wait set in Python for
     every message; the lockstep graph, whose rate rclpy's per-message cost limits, ran ≈ 1.5×
     faster with it (README, benchmarks). Spin it with :meth:`spin_once` in a loop: its
-    ``spin()`` ran no timers and ignored SIGINT in rclpy 7.1.5. A node that creates entities
-    inside a callback needs the single-threaded one: the recorder, which subscribes to each
-    topic from a timer as it appears, stalled on the events executor after its first
-    subscription (once in 16 graph tests), in ``spin_once`` and deaf to SIGINT.
+    ``spin()`` ran no timers and ignored SIGINT in rclpy 7.1.5. No node creates entities in a
+    timer callback: the recorder did (a subscription per topic as it appeared) and stalled on
+    the events executor once in 16 graph tests, in ``spin_once`` and deaf to SIGINT; it now
+    discovers from its own loop (:meth:`kuavo_sim_bridge.recorder_node.RecorderNode.run`).
     """
     choice = kind or os.environ.get(EXECUTOR_ENV, "events")
     if choice not in ("events", "single"):
@@ -139,11 +139,10 @@ def run_node(
     node_class: type[Node],
     args: list[str] | None = None,
     on_exit: Callable[[Node], None] | None = None,
-    executor_kind: str | None = None,
     run: Callable[[Node, Executor], None] = spin,
 ) -> None:
     """The Jazzy ``main``: init, construct, ``run(node, executor)`` (default :func:`spin`, on
-    :func:`make_executor` of ``executor_kind``) until SIGINT/SIGTERM, ``on_exit(node)``, clean up.
+    :func:`make_executor`) until SIGINT/SIGTERM, ``on_exit(node)``, clean up.
 
     rclpy can raise ``RCLError`` ("context is not valid") instead of
     ``ExternalShutdownException`` when a signal shuts the context down while the
@@ -154,7 +153,7 @@ def run_node(
     node = None
     try:
         node = node_class()
-        executor = make_executor(kind=executor_kind)
+        executor = make_executor()
         executor.add_node(node)
         run(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):

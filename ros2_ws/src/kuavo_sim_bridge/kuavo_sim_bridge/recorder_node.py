@@ -12,6 +12,12 @@ runner can wait until the recorder has drained its queues before stopping it, an
 start the clock only once every writer is matched (a reliable writer drops what it
 sends before the match).
 
+Its periodic work (discovery, flushes, diagnostics) runs in its own loop between the
+executor's ``spin_once`` calls (:meth:`RecorderNode.run`), not in timers. On rclpy's events
+executor the timer version, whose discovery callback created the subscriptions, stalled
+once in 16 graph tests: discovery stopped after one topic and no diagnostics came. The
+cause inside the executor is not known; nothing here depends on its timers now.
+
 Crash safety: every ``flush_period`` seconds the open MCAP chunk is closed and the
 file flushed, so after SIGKILL the data file is readable (by a streaming MCAP
 reader) up to the last flush. SIGINT/SIGTERM finalise the bag.
@@ -25,8 +31,10 @@ import sys
 import time
 from pathlib import Path
 
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -36,6 +44,7 @@ from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, ru
 from kuavo_sim_bridge.bag_format import offered_qos
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+DIAGNOSTICS_PERIOD = 0.2  # [s]
 
 
 def message_class(type_name: str) -> type:
@@ -65,11 +74,20 @@ class RecorderNode(Node):
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
-        self.create_timer(discovery_period, self._discover)
-        self.create_timer(flush_period, self._flush)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(0.2, self._diagnostics)
+        self.periodic = ((discovery_period, self._discover), (flush_period, self._flush),
+                         (DIAGNOSTICS_PERIOD, self._diagnostics))  # fmt: skip
         self.get_logger().info(f"recording {'all topics' if not self.topics else self.topics} to {self.path}")
+
+    def run(self, executor: Executor) -> None:
+        """Deliver messages and, when each falls due, do the periodic work, until shutdown."""
+        due = [time.monotonic()] * len(self.periodic)
+        while rclpy.ok():
+            for i, (period, work) in enumerate(self.periodic):
+                if time.monotonic() >= due[i]:
+                    work()
+                    due[i] = time.monotonic() + period
+            executor.spin_once(timeout_sec=max(0.0, min(due) - time.monotonic()))
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -122,8 +140,7 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    # It subscribes from a timer callback as topics appear, which stalled the events executor.
-    run_node(RecorderNode, args, on_exit=RecorderNode.close, executor_kind="single")
+    run_node(RecorderNode, args, on_exit=RecorderNode.close, run=RecorderNode.run)
 
 
 if __name__ == "__main__":
