@@ -9,8 +9,9 @@ and executor (:func:`~kuavo_description.ros_common.make_executor`), on the insta
 * one lockstep hop: a JointState to an echo process and back, half the round trip,
   which includes both processes' rclpy dispatch.
 
-The lockstep graph makes about ten such hops and ten publishes per control tick, so
-these numbers bound what the graph's real-time factor can be on a machine.
+A lockstep tick of the jumping graph passes through four or five such hops in sequence
+(sim → estimator → IK → WBC → sim, the supervisor and the MPC beside them) and makes about
+ten publishes, so on an idle machine these numbers are a floor under a tick's wall time.
 
 Run as a module, it is the helper process: ``python -m kuavo_bringup.ros_bench sink|echo``.
 """
@@ -47,7 +48,7 @@ def messages() -> dict[str, object]:
 
 
 def _helper(role: str, lifetime: float) -> None:
-    """A sink counts every kind of message; an echo sends each ping back."""
+    """A sink subscribes to every kind of message (and drops them); an echo sends each ping back."""
     context = Context()
     rclpy.init(context=context)
     node = Node(f"kuavo_bench_{role}", context=context)
@@ -107,7 +108,10 @@ def measure(n: int, lifetime: float = 300.0) -> dict[str, np.ndarray]:
             JointState, f"{PREFIX}/pong", lambda _: answered.append(time.perf_counter()), STREAM_QOS
         )
         ping = node.create_publisher(JointState, f"{PREFIX}/ping", STREAM_QOS)
-        echo_up = lambda: ping.get_subscription_count() >= 1 and node.count_publishers(f"{PREFIX}/pong") >= 1  # noqa: E731
+
+        def echo_up() -> bool:
+            return ping.get_subscription_count() >= 1 and node.count_publishers(f"{PREFIX}/pong") >= 1
+
         _wait_for(echo_up, 60.0, "the echo")
         time.sleep(0.5)
         hops = []
