@@ -31,7 +31,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kuavo_description.ros_common import STREAM_QOS, make_executor
+from kuavo_description.ros_common import STREAM_QOS, close_executor, make_executor
 
 FAN_OUT = 3
 """Subscriber processes per published topic (``/joint_states`` has four in the graph)."""
@@ -67,6 +67,7 @@ def _helper(role: str, lifetime: float) -> None:
     except KeyboardInterrupt:
         pass
     finally:
+        close_executor(executor)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
@@ -128,8 +129,6 @@ def measure(n: int, lifetime: float = 300.0) -> dict[str, np.ndarray]:
         samples["hop"] = np.array(hops)
         return samples
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
         for proc in helpers:
             proc.terminate()
         for proc in helpers:
@@ -137,6 +136,9 @@ def measure(n: int, lifetime: float = 300.0) -> dict[str, np.ndarray]:
                 proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+        close_executor(executor)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ from typing import TextIO
 import rclpy
 
 from kuavo_description.model import package_share_dir
-from kuavo_description.ros_common import STACK_DUMP_SIGNAL, make_executor
+from kuavo_description.ros_common import STACK_DUMP_SIGNAL, close_executor, make_executor
 
 
 def install_prefix() -> Path:
@@ -237,6 +237,7 @@ class Graph:
         self._stop_group([n for n in self.processes if n in last], timeout)
         for thread in self._threads:
             thread.join(timeout=2.0)
+        close_executor(self.executor)
         self.observer.destroy_node()
         rclpy.try_shutdown(context=self.context)
         return {n: p.returncode for n, p in self.processes.items()}
