@@ -7,7 +7,8 @@ and executor (:func:`~kuavo_description.ros_common.make_executor`), on the insta
   (``/joint_states``-sized JointState, ``/odom``'s Odometry, an ``/mpc/plan``-sized
   Float64MultiArray), each read by ``FAN_OUT`` subscriber processes;
 * one lockstep hop: a JointState to an echo process and back, half the round trip,
-  which includes both processes' rclpy dispatch.
+  which includes both processes' rclpy dispatch (the echo on the graph's executor, the
+  measuring end on the single-threaded one).
 
 A lockstep tick of the jumping graph passes through four or five such hops in sequence
 (sim → estimator → IK → WBC → sim, the supervisor and the MPC beside them) and makes about
@@ -31,7 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kuavo_description.ros_common import STREAM_QOS, close_executor, make_executor
+from kuavo_description.ros_common import STREAM_QOS, make_executor
 
 FAN_OUT = 3
 """Subscriber processes per published topic (``/joint_states`` has four in the graph)."""
@@ -67,7 +68,6 @@ def _helper(role: str, lifetime: float) -> None:
     except KeyboardInterrupt:
         pass
     finally:
-        close_executor(executor)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
@@ -89,7 +89,8 @@ def measure(n: int, lifetime: float = 300.0) -> dict[str, np.ndarray]:
     context = Context()
     rclpy.init(context=context)
     node = Node("kuavo_bench_publisher", context=context)
-    executor = make_executor(context)
+    # Single-threaded here, in the caller's process (see GraphRunner); the helpers spin the graph's.
+    executor = make_executor(context, kind="single")
     executor.add_node(node)
     try:
         samples: dict[str, np.ndarray] = {}
@@ -136,7 +137,8 @@ def measure(n: int, lifetime: float = 300.0) -> dict[str, np.ndarray]:
                 proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 proc.kill()
-        close_executor(executor)
+                proc.wait()
+        executor.shutdown(timeout_sec=5.0)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 

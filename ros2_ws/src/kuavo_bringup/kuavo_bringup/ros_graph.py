@@ -28,7 +28,7 @@ from typing import TextIO
 import rclpy
 
 from kuavo_description.model import package_share_dir
-from kuavo_description.ros_common import STACK_DUMP_SIGNAL, close_executor, make_executor
+from kuavo_description.ros_common import STACK_DUMP_SIGNAL, make_executor
 
 
 def install_prefix() -> Path:
@@ -107,7 +107,11 @@ class Graph:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.observer = rclpy.create_node("graph_runner", context=self.context)
-        self.executor = make_executor(context=self.context)
+        # Single-threaded: the runner lives in the caller's process (a test, the demo). The events
+        # executor clears its subscriptions' callbacks when it shuts down or is collected, at a
+        # time the garbage collector sets; after the node was destroyed that touches destroyed
+        # handles (a pytest process segfaulted once in a test tearing down that way).
+        self.executor = make_executor(context=self.context, kind="single")
         self.executor.add_node(self.observer)
 
     # -- processes --------------------------------------------------------------------
@@ -237,7 +241,7 @@ class Graph:
         self._stop_group([n for n in self.processes if n in last], timeout)
         for thread in self._threads:
             thread.join(timeout=2.0)
-        close_executor(self.executor)
+        self.executor.shutdown(timeout_sec=5.0)
         self.observer.destroy_node()
         rclpy.try_shutdown(context=self.context)
         return {n: p.returncode for n, p in self.processes.items()}

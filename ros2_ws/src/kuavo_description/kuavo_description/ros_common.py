@@ -150,7 +150,7 @@ def run_node(
     """
     rclpy.init(args=args)
     enable_stack_dump()
-    node = executor = None
+    node = None
     try:
         node = node_class()
         executor = make_executor()
@@ -162,25 +162,11 @@ def run_node(
         if rclpy.ok():
             raise
     finally:
-        if executor is not None:
-            close_executor(executor)
         if node is not None:
             if on_exit is not None:
                 on_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
-
-
-def close_executor(executor: Executor) -> None:
-    """Shut ``executor`` down, which lets go of its nodes; call it before destroying them.
-
-    The events executor keeps a callback on every subscription it serves and clears them when
-    it shuts down, which its destructor does if nothing else has; after the node was destroyed
-    that touches its destroyed subscriptions. The tests' pytest process once crashed (SIGSEGV,
-    in a CI run) in the DDS benchmark's test, which tore down in that order; ten runs of that
-    test alone did not crash, so the order is the likely cause, not a proven one.
-    """
-    executor.shutdown(timeout_sec=5.0)
 
 
 class ReasonLog:

@@ -89,9 +89,8 @@ def test_the_executor_follows_the_environment(monkeypatch):
 
 @pytest.mark.parametrize("executor", ["events", "single"])
 def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
-    """``run_node`` on either executor fires timers, returns on SIGINT and shuts the executor down
-    before destroying the node: the events executor's own ``spin()`` did neither of the first two
-    (rclpy 7.1.5), so ``spin`` loops on ``spin_once``."""
+    """``run_node`` on either executor fires timers and returns on SIGINT: the events executor's
+    own ``spin()`` did neither (rclpy 7.1.5), so ``spin`` loops on ``spin_once``."""
     import os
     import signal
     import subprocess
@@ -112,9 +111,6 @@ def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
         "        self.n += 1\n"
         "        if self.n == 5:\n"
         "            print('five ticks', flush=True)\n"
-        "    def destroy_node(self):\n"
-        "        print('executor nodes at destroy:', len(self.executor.get_nodes()), flush=True)\n"
-        "        super().destroy_node()\n"
         "run_node(Ticker, on_exit=lambda node: print('exit after', node.n, 'ticks', flush=True))\n"
     )
     env = dict(os.environ, **{EXECUTOR_ENV: executor, "ROS_DOMAIN_ID": str(random.randint(100, 200))})
@@ -130,5 +126,3 @@ def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
         proc.kill()
     assert proc.returncode == 0
     assert out.startswith("exit after")
-    # The executor let go of the node before it was destroyed (ros_common.close_executor).
-    assert "executor nodes at destroy: 0" in out
