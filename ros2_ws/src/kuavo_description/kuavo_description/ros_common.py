@@ -92,8 +92,9 @@ EXECUTOR_ENV = "KUAVO_EXECUTOR"
 
 
 def make_executor(context: Context | None = None, kind: str | None = None) -> Executor:
-    """The executor every node and the graph runner spin: rclpy's ``EventsExecutor`` where the
-    installed rclpy has it (Jazzy's 7.1 does, under ``rclpy.experimental``), else the
+    """The executor every node spins (the graph runner asks for the single-threaded one):
+    rclpy's ``EventsExecutor`` where the installed rclpy has it (Jazzy's 7.1 does, under
+    ``rclpy.experimental``), else the
     ``SingleThreadedExecutor``; ``KUAVO_EXECUTOR=single`` picks the latter anyway, and so does
     ``kind="single"`` (``kind`` overrides the environment).
 
