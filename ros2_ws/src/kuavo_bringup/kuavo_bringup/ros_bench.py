@@ -32,7 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kuavo_description.ros_common import STREAM_QOS, make_executor
+from kuavo_description.ros_common import STREAM_QOS, make_executor, run_node
 
 FAN_OUT = 3
 """Subscriber processes per published topic (``/joint_states`` has four in the graph)."""
@@ -48,28 +48,33 @@ def messages() -> dict[str, object]:
     return {"joint_state": joints, "odometry": Odometry(), "plan": plan}
 
 
-def _helper(role: str, lifetime: float) -> None:
-    """A sink subscribes to every kind of message (and drops them); an echo sends each ping back."""
-    context = Context()
-    rclpy.init(context=context)
-    node = Node(f"kuavo_bench_{role}", context=context)
-    if role == "sink":
+class _Sink(Node):
+    """Subscribes to every kind of message (and drops them)."""
+
+    def __init__(self) -> None:
+        super().__init__("kuavo_bench_sink")
         for kind, msg in messages().items():
-            node.create_subscription(type(msg), f"{PREFIX}/{kind}", lambda _: None, STREAM_QOS)
-    else:
-        pong = node.create_publisher(JointState, f"{PREFIX}/pong", STREAM_QOS)
-        node.create_subscription(JointState, f"{PREFIX}/ping", pong.publish, STREAM_QOS)
-    executor = make_executor(context)
-    executor.add_node(node)
+            self.create_subscription(type(msg), f"{PREFIX}/{kind}", lambda _: None, STREAM_QOS)
+
+
+class _Echo(Node):
+    """Sends each ping back as a pong."""
+
+    def __init__(self) -> None:
+        super().__init__("kuavo_bench_echo")
+        pong = self.create_publisher(JointState, f"{PREFIX}/pong", STREAM_QOS)
+        self.create_subscription(JointState, f"{PREFIX}/ping", pong.publish, STREAM_QOS)
+
+
+def _helper(role: str, lifetime: float) -> None:
+    """A node's ``main`` (:func:`~kuavo_description.ros_common.run_node`), for at most ``lifetime`` s."""
     end = time.monotonic() + lifetime
-    try:
-        while context.ok() and time.monotonic() < end:
+
+    def run(_node: Node, executor) -> None:
+        while rclpy.ok() and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+
+    run_node(_Sink if role == "sink" else _Echo, run=run)
 
 
 def _wait_for(condition, timeout: float, what: str) -> None:
