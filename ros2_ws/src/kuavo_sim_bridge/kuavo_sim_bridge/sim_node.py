@@ -48,7 +48,7 @@ from kuavo_description.ros_common import (
 )
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
-from kuavo_sim_bridge.simulation import CommandRejected, DisturbanceRejected, KuavoSim
+from kuavo_sim_bridge.simulation import CommandRejected, DisturbanceRejected, KuavoSim, SteppingClock
 
 MODES = ("lockstep", "realtime")
 SOLES = ("l_sole", "r_sole")
@@ -97,8 +97,10 @@ class SimNode(Node):
         }
         self.published: dict[str, int] = {}
         self.fall_reason = ""
-        self.wall_start: float | None = None
-        self.sim_start = 0.0
+        # The RTF counts stepping only: not the pauses (a graph runner pauses the clock while the
+        # planner plans the next jump), not the final flush of the publishers.
+        self.clock = SteppingClock()
+        self.flush_time = 0.0  # [s] waiting for the subscribers' acknowledgements at the end
         self.get_logger().info(
             f"{self.mode} mode, physics {self.sim.config.physics_rate_hz:.0f} Hz, control "
             f"{self.sim.config.control_rate_hz:.0f} Hz, seed {self.sim.config.seed}"
@@ -191,10 +193,7 @@ class SimNode(Node):
         )
 
     def rtf(self) -> float:
-        if self.wall_start is None:
-            return 0.0
-        wall = time.perf_counter() - self.wall_start
-        return (self.sim.time - self.sim_start) / wall if wall > 0 else 0.0
+        return self.clock.rtf(time.perf_counter(), self.sim.time)
 
     def choose_command(self, stamp: int, executor: Executor) -> np.ndarray:
         if self.mode == "lockstep":
@@ -233,16 +232,16 @@ class SimNode(Node):
         last_paused_diagnostic = -math.inf
         while rclpy.ok():
             if self.paused and self.steps_requested == 0:
+                self.clock.stop(time.perf_counter(), self.sim.time)
                 executor.spin_once(timeout_sec=0.05)
-                self.wall_start, next_wall = None, None
+                next_wall = None
                 # paused, the ticks' diagnostics stop: publish them on the wall clock (a lockstep
                 # runner waits for /joint_commands' match in them before it starts the clock)
                 if time.perf_counter() - last_paused_diagnostic >= 1.0 / self.diagnostics_rate:
                     last_paused_diagnostic = time.perf_counter()
                     self._publish(self.pub_diag, self._diagnostics(), "/diagnostics")
                 continue
-            if self.wall_start is None:
-                self.wall_start, self.sim_start = time.perf_counter(), self.sim.time
+            self.clock.start(time.perf_counter(), self.sim.time)
             stamp = self.publish_tick()
             if self.mode == "realtime":
                 next_wall = (next_wall or time.perf_counter()) + period
@@ -257,7 +256,10 @@ class SimNode(Node):
                 self.fall_reason = fall.reason
                 self.get_logger().error(f"robot fell at t={self.sim.time:.3f} s: {fall.reason}")
             if self.duration > 0 and self.sim.time >= self.duration - 1e-9:
+                stopped = time.perf_counter()
+                self.clock.stop(stopped, self.sim.time)
                 self._flush_publishers()
+                self.flush_time = time.perf_counter() - stopped
                 break
 
     def _flush_publishers(self, timeout: float = 2.0) -> None:
@@ -280,6 +282,8 @@ class SimNode(Node):
             "ticks": self.sim.tick,
             "sim_time": self.sim.time,
             "rtf": self.rtf(),
+            "stepping_wall_s": self.clock.totals(time.perf_counter(), self.sim.time)[0],
+            "flush_s": self.flush_time,
             "published": self.published,
             "fallen": bool(self.fall_reason),
             "fall_reason": self.fall_reason,

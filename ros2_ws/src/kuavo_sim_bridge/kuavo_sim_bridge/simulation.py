@@ -295,3 +295,38 @@ class KuavoSim:
         if z < c.fall_base_height:
             return FallStatus(True, f"base height {z:.3f} m < {c.fall_base_height:.2f} m")
         return FallStatus(False)
+
+
+class SteppingClock:
+    """The real-time factor of a run that pauses: sim time over wall time while stepping.
+
+    ``start`` opens a stepping stretch, ``stop`` closes it; the stretches in between (a paused
+    clock while a planner plans, the final flush of a node graph's publishers) are left out.
+    Times are passed in (wall from ``time.perf_counter()``, sim from the simulation), so the
+    bookkeeping is deterministic and testable.
+    """
+
+    def __init__(self) -> None:
+        self.open: tuple[float, float] | None = None  # (wall, sim) at the start of the open stretch
+        self.wall = 0.0  # [s] in the closed stretches
+        self.sim = 0.0
+
+    def start(self, wall: float, sim: float) -> None:
+        if self.open is None:
+            self.open = (wall, sim)
+
+    def stop(self, wall: float, sim: float) -> None:
+        if self.open is not None:
+            self.wall += wall - self.open[0]
+            self.sim += sim - self.open[1]
+            self.open = None
+
+    def totals(self, wall: float, sim: float) -> tuple[float, float]:
+        """Wall and sim time spent stepping up to (``wall``, ``sim``), now [s]."""
+        if self.open is None:
+            return self.wall, self.sim
+        return self.wall + wall - self.open[0], self.sim + sim - self.open[1]
+
+    def rtf(self, wall: float, sim: float) -> float:
+        stepping_wall, stepping_sim = self.totals(wall, sim)
+        return stepping_sim / stepping_wall if stepping_wall > 0 else 0.0

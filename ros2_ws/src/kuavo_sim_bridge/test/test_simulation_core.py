@@ -183,3 +183,22 @@ def test_reset_returns_to_home_at_t0():
     sim.reset()
     assert sim.tick == 0 and sim.time == 0.0
     np.testing.assert_array_equal(sim.data.qpos, sim.model.key_qpos[sim.kuavo.keyframe_id("home")])
+
+
+def test_stepping_clock_leaves_out_the_pauses_and_the_flush():
+    """A run that steps 1 s of sim in 2 s of wall, pauses 10 s, steps 0.5 s in 3 s and
+    then flushes for 3 s has an RTF of 1.5 / 5, not 1.5 / 18 or the last stretch's 0.5 / 3."""
+    from kuavo_sim_bridge.simulation import SteppingClock
+
+    clock = SteppingClock()
+    assert clock.rtf(0.0, 0.0) == 0.0
+    clock.start(100.0, 0.0)
+    clock.start(101.0, 0.5)  # already stepping: no new stretch
+    assert clock.rtf(101.0, 0.5) == pytest.approx(0.5)
+    clock.stop(102.0, 1.0)
+    clock.stop(105.0, 1.0)  # already stopped
+    assert clock.totals(112.0, 1.0) == (2.0, 1.0)
+    clock.start(112.0, 1.0)
+    clock.stop(115.0, 1.5)
+    assert clock.totals(118.0, 1.5) == (5.0, 1.5)
+    assert clock.rtf(118.0, 1.5) == pytest.approx(0.3)
