@@ -78,6 +78,9 @@ def test_realtime_mode_reports_rtf_and_missed_ticks(tmp_path):
     s = r.sim_summary
     assert s["ticks"] == 1500
     assert 0.5 < s["rtf"] <= 1.05
+    # the RTF is sim time over the wall time spent stepping; the final flush is reported apart
+    assert s["rtf"] == pytest.approx(s["sim_time"] / s["stepping_wall_s"], rel=1e-9)
+    assert 0.0 <= s["flush_s"] < 20.0
     print(
         f"\nrealtime: RTF {s['rtf']:.3f}, late {s['late']} of {s['ticks']}, timeouts {s['timeouts']}, "
         f"fallen {s['fallen']}"
