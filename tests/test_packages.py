@@ -62,3 +62,30 @@ def test_dependency_direction():
         later = set(ARCHITECTURE_CHAIN[i + 1 :]) | {"kuavo_sim_bridge", "kuavo_bringup"}
         assert not deps(pkg) & later, f"{pkg} depends on a later package: {deps(pkg) & later}"
     assert deps("kuavo_sim_bridge") & set(PACKAGES) == {"kuavo_description"}
+
+
+def _cells(line: str) -> int:
+    """Cells of a Markdown table row (escaped pipes, ``\\|``, are text)."""
+    return len(line.replace("\\|", "").strip().strip("|").split("|"))
+
+
+def test_markdown_tables_have_as_many_cells_in_every_row_as_in_their_header():
+    """GitHub renders a table whose separator row has another number of cells than its header
+    as plain text (two of README's did); a row with more cells loses the extra ones."""
+    import re
+
+    documents = [REPO_ROOT / "README.md", *sorted(SRC.glob("*/README.md")), *sorted((REPO_ROOT / "docs").rglob("*.md"))]
+    separator = re.compile(r"\|(\s*:?-+:?\s*\|)+")
+    bad = []
+    for path in documents:
+        lines = path.read_text().splitlines()
+        for i in range(1, len(lines)):
+            if not (separator.fullmatch(lines[i].strip()) and lines[i - 1].startswith("|")):
+                continue
+            width = _cells(lines[i - 1])
+            j = i
+            while j < len(lines) and lines[j].startswith("|"):
+                if _cells(lines[j]) != width:
+                    bad.append(f"{path.relative_to(REPO_ROOT)}:{j + 1}: {_cells(lines[j])} cells, header {width}")
+                j += 1
+    assert not bad, "\n".join(bad)
