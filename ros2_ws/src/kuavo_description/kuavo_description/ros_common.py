@@ -136,6 +136,11 @@ def enable_stack_dump() -> None:
     faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
 
 
+TEARDOWN_TIMEOUT = 5.0
+"""[s] a node whose clean-up (``destroy_node``, ``rclpy.try_shutdown``) takes longer prints every
+thread's stack and exits with status 1 (:func:`run_node`)."""
+
+
 def run_node(
     node_class: type[Node],
     args: list[str] | None = None,
@@ -148,6 +153,13 @@ def run_node(
     rclpy can raise ``RCLError`` ("context is not valid") instead of
     ``ExternalShutdownException`` when a signal shuts the context down while the
     executor builds its wait set; that is a shutdown, not a failure.
+
+    The clean-up after ``on_exit`` is bounded by :data:`TEARDOWN_TIMEOUT`: ``wbc_node`` once hung
+    in rclpy's ``Node.destroy_node``, inside the C call ``destroy_when_not_in_use`` (with its
+    executor shut down first, a teardown order since backed out), where Python's SIGINT and
+    SIGTERM handlers never run, until SIGKILL. Past the bound ``faulthandler`` prints every
+    thread's stack to stderr and ends the process with status 1: a hung exit is reported as a
+    failure, with where it hung, instead of needing ``kill -9``.
     """
     rclpy.init(args=args)
     enable_stack_dump()
@@ -163,11 +175,15 @@ def run_node(
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
-            if on_exit is not None:
-                on_exit(node)
-            node.destroy_node()
-        rclpy.try_shutdown()
+        if node is not None and on_exit is not None:
+            on_exit(node)  # the node's own last work (a bag's index, a summary): not bounded
+        faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT, exit=True)
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
 
 
 class ReasonLog:

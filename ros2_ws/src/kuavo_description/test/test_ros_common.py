@@ -67,6 +67,49 @@ def test_a_node_prints_its_stacks_on_the_stack_dump_signal():
     assert "most recent call first" in err and "in hang" in err, err
 
 
+def test_a_node_whose_teardown_hangs_prints_its_stacks_and_exits_1():
+    """run_node bounds the clean-up after on_exit (TEARDOWN_TIMEOUT): here destroy_node blocks in
+    a C call (``time.sleep``), as rclpy's did once in wbc_node, and SIGINT cannot end it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from kuavo_description.ros_common import TEARDOWN_TIMEOUT
+
+    code = (
+        "import time\n"
+        "from rclpy.node import Node\n"
+        "from kuavo_description.ros_common import run_node\n"
+        "class Stuck(Node):\n"
+        "    def __init__(self):\n"
+        "        super().__init__('stuck')\n"
+        "    def destroy_node(self):\n"
+        "        time.sleep(120)\n"
+        "def ready(node, executor):\n"
+        "    print('ready', flush=True)\n"
+        "    while True:\n"
+        "        executor.spin_once(timeout_sec=0.1)\n"
+        "run_node(Stuck, ['--ros-args', '-r', '__ns:=/teardown_test'], run=ready)\n"
+    )
+    env = {**os.environ, "ROS_DOMAIN_ID": str(random.randint(100, 200))}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    )
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(signal.SIGINT)
+        started = time.monotonic()
+        status = proc.wait(timeout=TEARDOWN_TIMEOUT + 20.0)
+        took = time.monotonic() - started
+    finally:
+        proc.kill()
+        _, err = proc.communicate(timeout=10)
+    assert status == 1, err
+    assert TEARDOWN_TIMEOUT - 0.5 < took < TEARDOWN_TIMEOUT + 10.0
+    assert "most recent call first" in err and "in destroy_node" in err, err
+
+
 def test_the_executor_follows_the_environment(monkeypatch):
     from rclpy.executors import SingleThreadedExecutor
 
