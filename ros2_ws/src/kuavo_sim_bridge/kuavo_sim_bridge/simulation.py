@@ -316,10 +316,8 @@ class SteppingClock:
             self.open = (wall, sim)
 
     def stop(self, wall: float, sim: float) -> None:
-        if self.open is not None:
-            self.wall += wall - self.open[0]
-            self.sim += sim - self.open[1]
-            self.open = None
+        self.wall, self.sim = self.totals(wall, sim)
+        self.open = None
 
     def totals(self, wall: float, sim: float) -> tuple[float, float]:
         """Wall and sim time spent stepping up to (``wall``, ``sim``), now [s]."""
