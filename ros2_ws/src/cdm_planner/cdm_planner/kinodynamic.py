@@ -35,7 +35,8 @@ Constraints:
   r itself is not integrated separately: it is F_r(q) at every knot (5b), and
   m ṙ = A(q) q̇ ties its rate to the joint motion; integrating r a second time from
   ṙ would over-determine q̇ by the O(Δt²) curvature of F_r and stalls IPOPT;
-* boundary: standing still at q* at k = 0; still, joints at q*, feet flat at k = N;
+* boundary: standing still at q* at k = 0 (a chained jump, :attr:`JumpSpec.start_from`: the
+  touchdown state of the jump before it); still, joints at q*, feet flat at k = N;
 * targets at the takeoff knot: forward CoM velocity ṙ_x, and for an in-place jump
   the apex rise (r_z − r_z,0) + ṙ_z² / 2g.
 
@@ -149,6 +150,48 @@ class Trajectory:
     multipliers: np.ndarray | None = None  # IPOPT's constraint multipliers, for warm starts
 
 
+def touchdown_state(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q̇) at the jump's touchdown knot (the first stance knot after its flight): the start
+    of a jump chained to it (:attr:`JumpSpec.start_from`)."""
+    k = trajectory.spec.touchdown_knot
+    return trajectory.q[k].copy(), trajectory.v[k].copy()
+
+
+def chained_guess(template: Trajectory, spec: JumpSpec, start: tuple[np.ndarray, np.ndarray]) -> Trajectory:
+    """A primal guess for a chained jump's cold solve: ``template`` (a jump from standing to a
+    similar takeoff) shifted in time so that its takeoff knot is ``spec``'s, and on the ground
+    so that its feet at knot 0 are the start's, with knot 0 the start state itself.
+
+    IPOPT's default start (standing at q* at every knot) puts the feet of every knot where the
+    chained jump's start is not; this one starts the iterations from a launch and a flight.
+    """
+    N = spec.n_intervals
+    if template.spec.dt != spec.dt:
+        raise ValueError(f"template {template.spec.name} has knots {template.spec.dt} s apart, {spec.name} {spec.dt} s")
+    knots = np.clip(np.arange(N + 1) + template.spec.takeoff_knot - spec.takeoff_knot, 0, len(template.t) - 1)
+    shift = np.zeros(3)
+    q0, v0 = (np.asarray(x, dtype=float) for x in start)
+    shift[0:2] = q0[0:2] - template.q[knots[0], 0:2]
+    q, v = template.q[knots].copy(), template.v[knots].copy()
+    q[:, 0:3] += shift
+    q[0], v[0] = q0, v0
+    return Trajectory(
+        spec=spec,
+        t=np.arange(N + 1) * spec.dt,
+        q=q,
+        v=v,
+        r=template.r[knots] + shift,
+        rd=template.rd[knots],
+        rdd=template.rdd[knots],
+        h=template.h[knots],
+        hd=template.hd[knots],
+        rho=template.rho[knots] + shift,
+        beta=template.beta[knots],
+        f=template.f[knots],
+        stance=spec.stance(),
+    )
+
+
 class PlanningFailed(RuntimeError):
     """IPOPT did not converge; the message carries its status."""
 
@@ -180,6 +223,8 @@ class _Problem:
     cost: ca.MX
     takeoff_velocity_x: ca.MX
     apex_rise: ca.MX | None
+    q_start: ca.MX
+    v_start: ca.MX
     mode: str  # "cold" or "warm": the IPOPT options of its solver
     solver_ready: bool = False  # IPOPT (and CasADi's expansion of the NLP) is created on the first solve
 
@@ -302,9 +347,11 @@ class KinodynamicPlanner:
             opti.subject_to(Q[3:7, k + 1] == nxt / ca.norm_2(nxt))
             opti.subject_to(Q[joints, k + 1] == q[joints] + joint_rates * dt)
 
-        # Boundary conditions: standing still at q* at the start; still, joints at q*, level at the end.
-        opti.subject_to(Q[:, 0] == q_star)
-        opti.subject_to(V[:, 0] == 0)
+        # Boundary conditions: the start state (standing still at q*, or a previous jump's
+        # touchdown, :meth:`solve`'s ``start``); still, joints at q*, level at the end.
+        q_start, v_start = opti.parameter(nq), opti.parameter(nv)
+        opti.subject_to(Q[:, 0] == q_start)
+        opti.subject_to(V[:, 0] == v_start)
         opti.subject_to(V[:, N] == 0)
         opti.subject_to(Q[joints, N] == q_star[joints])
         opti.subject_to(Q[3:6, N] == q_star[3:6])  # level torso: the vector part (the norm fixes w)
@@ -320,23 +367,39 @@ class KinodynamicPlanner:
             opti.subject_to((R_[2, to] - r0_z) + RD[2, to] ** 2 / (2 * GRAVITY) == apex)
         opti.minimize(cost)
         variables = {"q": Q, "v": V, "r": R_, "rd": RD, "rdd": RDD, "h": H, "hd": HD, "rho": RHO, "beta": B}
-        return _Problem(opti, variables, cost, v_takeoff, apex, mode="")
+        return _Problem(opti, variables, cost, v_takeoff, apex, q_start, v_start, mode="")
 
-    def solve(self, spec: JumpSpec, initial_guess: Trajectory | None = None) -> Trajectory:
+    def solve(
+        self,
+        spec: JumpSpec,
+        initial_guess: Trajectory | None = None,
+        start: tuple[np.ndarray, np.ndarray] | None = None,
+        cold: bool = False,
+    ) -> Trajectory:
         """Solve ``spec``; ``initial_guess`` (e.g. the nearest library entry) warm-starts IPOPT.
+
+        ``cold``: IPOPT's cold options even with an ``initial_guess`` (its primal values only,
+        no multipliers: :func:`chained_guess`).
+
+        ``start``: the state (q, q̇) of knot 0, all four points on the ground (default: standing
+        still at q*). A chained jump (:attr:`JumpSpec.start_from`) starts at the touchdown knot
+        of the jump before it (:func:`touchdown_state`).
 
         Raises:
             PlanningFailed: IPOPT did not converge (the status is in the message).
         """
         started = time.perf_counter()
-        mode = "warm" if initial_guess is not None else "cold"
+        mode = "warm" if initial_guess is not None and not cold else "cold"
         problem = self._problem(spec, mode)
         setup = not problem.solver_ready
         opti, var = problem.opti, problem.variables
         opti.set_value(problem.takeoff_velocity_x, spec.takeoff_velocity_x)
         if problem.apex_rise is not None:
             opti.set_value(problem.apex_rise, spec.apex_rise)
-        self._initial_guess(opti, spec, initial_guess, var)
+        q_start, v_start = start if start is not None else (self.kuavo.q_nominal, np.zeros(self.kuavo.pin_model.nv))
+        opti.set_value(problem.q_start, np.asarray(q_start, dtype=float))
+        opti.set_value(problem.v_start, np.asarray(v_start, dtype=float))
+        self._initial_guess(opti, spec, initial_guess, var, multipliers=mode == "warm")
         N = spec.n_intervals
 
         try:
@@ -392,10 +455,13 @@ class KinodynamicPlanner:
             opts |= {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6}
         return opts
 
-    def _initial_guess(self, opti: ca.Opti, spec: JumpSpec, guess: Trajectory | None, var: dict) -> None:
+    def _initial_guess(
+        self, opti: ca.Opti, spec: JumpSpec, guess: Trajectory | None, var: dict, multipliers: bool = True
+    ) -> None:
         Q, V, R_, RD, RDD, H, HD, RHO, B = (var[k] for k in ("q", "v", "r", "rd", "rdd", "h", "hd", "rho", "beta"))
         if guess is not None and guess.q.shape[0] == spec.n_intervals + 1:
-            if guess.multipliers is not None and guess.multipliers.size == opti.ng:
+            opti.set_initial(opti.lam_g, 0.0)
+            if multipliers and guess.multipliers is not None and guess.multipliers.size == opti.ng:
                 opti.set_initial(opti.lam_g, guess.multipliers)
             for var, arr in (
                 (Q, guess.q),

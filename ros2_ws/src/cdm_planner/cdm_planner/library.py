@@ -32,7 +32,15 @@ import yaml
 
 from cdm_planner.joint_torques import inverse_dynamics_torques
 from cdm_planner.jumps import LIBRARY, JumpSpec
-from cdm_planner.kinodynamic import GRAVITY, NLP_REVISION, KinodynamicPlanner, PlannerConfig, Trajectory
+from cdm_planner.kinodynamic import (
+    GRAVITY,
+    NLP_REVISION,
+    KinodynamicPlanner,
+    PlannerConfig,
+    Trajectory,
+    chained_guess,
+    touchdown_state,
+)
 from cdm_planner.verification import verify
 from kuavo_description.model import urdf_path
 
@@ -204,7 +212,11 @@ class TrajectoryLibrary:
 
     def nearest(self, spec: JumpSpec) -> LibraryEntry:
         """The entry with the same kind of jump (apex target or not) and the closest takeoff velocity."""
-        same_kind = [e for e in self.entries if (e.spec.apex_rise is None) == (spec.apex_rise is None)]
+        same_kind = [
+            e
+            for e in self.entries
+            if (e.spec.apex_rise is None) == (spec.apex_rise is None) and e.spec.start_from == spec.start_from
+        ]
         if not same_kind:
             raise LibraryError(f"the library has no entry of the kind of {spec.name}")
         return min(same_kind, key=lambda e: abs(e.spec.takeoff_velocity_x - spec.takeoff_velocity_x))
@@ -245,13 +257,19 @@ def generate(
                     f"{spec.name} in {directory} is missing or was solved for another spec; re-solve it too"
                 )
             kept[spec.name] = rows[spec.name] | {"spec": dataclasses.asdict(spec)}
-    solved = []
+    solved, by_name = [], {}
     for spec in specs:
         if spec.name in kept:
+            if spec.start_from is not None and spec.start_from not in kept:
+                raise LibraryError(f"{spec.name} starts from {spec.start_from}, which is re-solved: re-solve it too")
             log(f"keeping {spec.name}")
             continue
         log(f"solving {spec.name} …")
-        trajectory = planner.solve(spec)
+        if spec.start_from is None:
+            trajectory = planner.solve(spec)
+        else:
+            trajectory = _solve_chained(planner, spec, specs, by_name, directory, kept)
+        by_name[spec.name] = trajectory
         torques = inverse_dynamics_torques(planner.kuavo, trajectory.q, trajectory.v, trajectory.f, spec.dt)
         s = trajectory.stats
         log(
@@ -297,6 +315,31 @@ def generate(
     index_path.write_text(header + yaml.safe_dump(index, sort_keys=False, allow_unicode=True))
     log(f"wrote {len(entries)} entries to {directory}")
     return index_path
+
+
+def _solve_chained(planner, spec, specs, solved: dict, directory: Path, kept: dict) -> Trajectory:
+    """A chained jump's cold solve from the touchdown of the entry it starts from (solved before it
+    in ``specs``, or kept in ``directory``), seeded with the nearest jump from standing
+    (:func:`~cdm_planner.kinodynamic.chained_guess`)."""
+    names = [s.name for s in specs]
+    if spec.start_from not in names or names.index(spec.start_from) > names.index(spec.name):
+        raise LibraryError(f"{spec.name} starts from {spec.start_from}, which must be a library entry listed before it")
+    if spec.start_from in solved:
+        before = solved[spec.start_from]
+    else:
+        row = kept[spec.start_from]
+        before = load_trajectory(directory / row["file"], JumpSpec(**row["spec"]))
+    standing = [
+        s for s in specs if s.start_from is None and s.apex_rise is None and (s.name in solved or s.name in kept)
+    ]
+    template_spec = min(standing, key=lambda s: abs(s.takeoff_velocity_x - spec.takeoff_velocity_x))
+    if template_spec.name in solved:
+        template = solved[template_spec.name]
+    else:
+        template = load_trajectory(directory / kept[template_spec.name]["file"], template_spec)
+    start = touchdown_state(before)
+    guess = chained_guess(template, spec, start)
+    return planner.solve(spec, initial_guess=guess, start=start, cold=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -156,8 +156,9 @@ def decode_channels(msg: Float64MultiArray) -> tuple[dict[str, np.ndarray], dict
 def trajectory_to_msg(trajectory: Trajectory, t_start: float, jump_id: int) -> Float64MultiArray:
     """Encode a planner trajectory (all of :data:`TRAJECTORY_CHANNELS`) starting at sim time ``t_start``."""
     spec = trajectory.spec
-    if not re.match(r"^[A-Za-z0-9_.+-]+$", spec.name):
-        raise ReferenceRejected(f"jump name {spec.name!r} has characters the encoding does not carry")
+    for name in (spec.name, spec.start_from or "none"):
+        if not re.match(r"^[A-Za-z0-9_.+-]+$", name):
+            raise ReferenceRejected(f"jump name {name!r} has characters the encoding does not carry")
     channels = {
         "t": trajectory.t,
         "stance": np.repeat(trajectory.stance.astype(float)[:, None], 4, axis=1),
@@ -173,6 +174,7 @@ def trajectory_to_msg(trajectory: Trajectory, t_start: float, jump_id: int) -> F
         "flight_duration": float(spec.flight_duration),
         "horizon": float(spec.horizon),
         "dt": float(spec.dt),
+        "start_from": "none" if spec.start_from is None else spec.start_from,
         "status": trajectory.stats.get("status", "unknown"),
     }
     return encode_channels(channels, meta)
@@ -197,6 +199,7 @@ def msg_to_trajectory(msg: Float64MultiArray) -> tuple[Trajectory, PlanHeader]:
             flight_duration=float(meta["flight_duration"]),
             horizon=float(meta["horizon"]),
             dt=float(meta["dt"]),
+            start_from=None if meta.get("start_from", "none") == "none" else str(meta["start_from"]),
         )
         header = PlanHeader(jump_id=int(meta["jump_id"]), t_start=float(meta["t_start"]), meta=meta)
     except (KeyError, ValueError) as exc:

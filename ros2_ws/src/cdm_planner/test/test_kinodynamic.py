@@ -50,3 +50,27 @@ def test_infeasible_targets_fail_loudly():
     spec = dataclasses.replace(FORWARD[1], name="forward_9", takeoff_velocity_x=9.0)
     with pytest.raises(PlanningFailed, match="forward_9: IPOPT"):
         KinodynamicPlanner(PlannerConfig(max_iter=40)).solve(spec)
+
+
+def test_a_chained_guess_starts_at_the_touchdown_and_keeps_the_templates_takeoff():
+    from cdm_planner.jumps import JumpSpec
+    from cdm_planner.kinodynamic import chained_guess, touchdown_state
+
+    library = TrajectoryLibrary.load(source_library_dir())
+    before, template = library.trajectory("forward_1.0"), library.trajectory("forward_1.5")
+    spec = JumpSpec("chained", takeoff_velocity_x=1.5, launch_duration=0.4, start_from="forward_1.0")
+    q0, v0 = touchdown_state(before)
+    k = before.spec.touchdown_knot
+    np.testing.assert_array_equal(q0, before.q[k])
+    np.testing.assert_array_equal(v0, before.v[k])
+    guess = chained_guess(template, spec, (q0, v0))
+    assert guess.q.shape == (spec.n_intervals + 1, 17) and guess.spec is spec
+    np.testing.assert_array_equal(guess.q[0], q0)
+    np.testing.assert_array_equal(guess.v[0], v0)
+    shift = q0[0] - template.q[template.spec.takeoff_knot - spec.takeoff_knot, 0]
+    # knot 8 is the template's takeoff knot 14, moved on the ground by the start's offset
+    expected = template.r[template.spec.takeoff_knot] + [shift, 0, 0]
+    np.testing.assert_allclose(guess.r[spec.takeoff_knot], expected, atol=1e-12)
+    np.testing.assert_array_equal(guess.rd[spec.takeoff_knot], template.rd[template.spec.takeoff_knot])
+    # past the template's end it holds its last knot
+    np.testing.assert_array_equal(guess.beta[-1], template.beta[-1])

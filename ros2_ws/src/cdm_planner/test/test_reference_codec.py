@@ -23,6 +23,15 @@ def test_round_trip_is_exact(trajectory):
         np.testing.assert_array_equal(getattr(back, name), getattr(trajectory, name), err_msg=name)
 
 
+def test_a_chained_jump_says_which_touchdown_it_starts_from(trajectory):
+    import dataclasses
+
+    spec = dataclasses.replace(trajectory.spec, name="chained", apex_rise=None, start_from=trajectory.spec.name)
+    back, _ = codec.msg_to_trajectory(codec.trajectory_to_msg(dataclasses.replace(trajectory, spec=spec), 1.0, 2))
+    assert back.spec.start_from == trajectory.spec.name
+    assert codec.msg_to_trajectory(codec.trajectory_to_msg(trajectory, 1.0, 2))[0].spec.start_from is None
+
+
 def test_layout_is_self_describing(trajectory):
     msg = codec.trajectory_to_msg(trajectory, t_start=0.0, jump_id=1)
     knots, channels = msg.layout.dim
