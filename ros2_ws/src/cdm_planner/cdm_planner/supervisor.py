@@ -7,8 +7,12 @@ touchdown. From touchdown on, a foot that has touched the ground stays a stance 
 the landing ends (``stance_feet``): a foot that bounces off for a few milliseconds after the
 impact is held on the ground rather than handed back to the landing law as a swing foot.
 The landing ends when the plan's horizon, shifted, is over; then the next queued
-jump may start. The in-process loop and ``supervisor_node`` run this same object, and every
-consumer (MPC, IK, WBC) acts on its :class:`PhaseState` of the tick.
+jump may start. A *chained* jump (``at_touchdown``, a plan that starts at the touchdown knot
+of the jump before it, :attr:`cdm_planner.jumps.JumpSpec.start_from`) starts at that jump's
+measured touchdown instead: its launch is the landing, so the robot carries the landing's
+speed into the next takeoff rather than stopping in between. The in-process loop and
+``supervisor_node`` run this same object, and every consumer (MPC, IK, WBC) acts on its
+:class:`PhaseState` of the tick.
 """
 
 from __future__ import annotations
@@ -100,14 +104,16 @@ class QueuedJump:
     jump_id: int
     takeoff: float = math.inf
     touchdown: float = math.inf
+    at_touchdown: bool = False  # chained: starts at the measured touchdown of the jump before it
 
     @classmethod
-    def of(cls, name: str, plan: Trajectory, t_start: float, jump_id: int) -> QueuedJump:
+    def of(cls, name: str, plan: Trajectory, t_start: float, jump_id: int, at_touchdown: bool = False) -> QueuedJump:
         flight_knots = np.flatnonzero(~plan.stance)
         if not flight_knots.size:
-            return cls(name, plan, t_start, jump_id)
+            return cls(name, plan, t_start, jump_id, at_touchdown=at_touchdown)
         takeoff = t_start + plan.t[flight_knots[0] - 1]
-        return cls(name, plan, t_start, jump_id, takeoff, t_start + plan.t[flight_knots[-1] + 1])
+        touchdown = t_start + plan.t[flight_knots[-1] + 1]
+        return cls(name, plan, t_start, jump_id, takeoff, touchdown, at_touchdown)
 
 
 class JumpSupervisor:
@@ -135,19 +141,32 @@ class JumpSupervisor:
         self.shift = 0.0  # plan time = t − t_start − shift: re-aligned at measured takeoff and touchdown
         self.active_since = math.nan
         self.landed_feet = np.zeros(2, dtype=bool)  # feet down since the touchdown (landing phase)
+        self.dropped: list[QueuedJump] = []  # chained jumps whose jump before them had ended
         self._next_id = 1
         for name, plan, t_start in jumps:
             self.add(name, plan, t_start)
 
-    def add(self, name: str, plan: Trajectory, t_start: float, jump_id: int | None = None) -> QueuedJump:
-        """Queue a placed plan to start at ``t_start`` [s] (after the jumps already queued)."""
+    def add(
+        self, name: str, plan: Trajectory, t_start: float, jump_id: int | None = None, at_touchdown: bool | None = None
+    ) -> QueuedJump:
+        """Queue a placed plan to start at ``t_start`` [s] (after the jumps already queued).
+
+        ``at_touchdown``: a chained jump; it starts at the measured touchdown of the jump queued
+        (or current) before it, and ``t_start`` is only the planned time of that touchdown
+        (None: chained if the plan's spec starts from another jump's touchdown).
+        """
+        if at_touchdown is None:
+            at_touchdown = plan.spec.start_from is not None
         if not math.isfinite(t_start):
             raise ValueError(f"t_start must be finite, got {t_start}")
         jump_id = self._next_id if jump_id is None else int(jump_id)
         if jump_id <= 0:
             raise ValueError(f"jump_id must be positive, got {jump_id}")
+        before = self.queue or (self.current is not None and self.phase in ("launch", "flight"))
+        if at_touchdown and not before:
+            raise ValueError(f"chained jump {name} has no jump before it whose touchdown it could start at")
         self._next_id = max(self._next_id, jump_id) + 1
-        queued = QueuedJump.of(name, plan, float(t_start), jump_id)
+        queued = QueuedJump.of(name, plan, float(t_start), jump_id, at_touchdown)
         self.queue.append(queued)
         return queued
 
@@ -163,14 +182,19 @@ class JumpSupervisor:
             self._since = t
         return t - self._since >= self.debounce - 1e-9
 
+    def _begin(self, jump: QueuedJump, t: float, com_height: float) -> None:
+        self.current = jump
+        self.records.append(JumpRecord(jump.name, jump.t_start, jump.jump_id, com_height_before=com_height))
+        self.phase, self._since, self.shift, self.active_since = "launch", None, 0.0, t
+
     def update(self, t: float, contact: np.ndarray, com_height: float = math.nan) -> str:
         """Advance the phase at time t with the measured foot contact (left, right)."""
+        while self.current is None and self.queue and self.queue[0].at_touchdown:
+            # Its jump before it ended without a touchdown to start at (it came after the
+            # touchdown): a chained plan cannot start from standing.
+            self.dropped.append(self.queue.pop(0))
         if self.current is None and self.queue and t >= self.queue[0].t_start:
-            self.current = self.queue.pop(0)
-            self.records.append(
-                JumpRecord(self.current.name, self.current.t_start, self.current.jump_id, com_height_before=com_height)
-            )
-            self.phase, self._since, self.shift, self.active_since = "launch", None, 0.0, t
+            self._begin(self.queue.pop(0), t, com_height)
         if self.current is None:
             return self.phase
         plan, t_start = self.current.plan, self.current.t_start
@@ -185,6 +209,9 @@ class JumpSupervisor:
                 self.phase, record.touchdown, self._since = "landing", t, None
                 self.shift = t - touchdown_time  # the plan's landing starts now
                 self.landed_feet = np.zeros(2, dtype=bool)
+                if self.queue and self.queue[0].at_touchdown:  # the next jump's launch starts now
+                    chained = self.queue.pop(0)
+                    self._begin(QueuedJump.of(chained.name, chained.plan, t, chained.jump_id, True), t, com_height)
         elif self.phase == "landing" and t >= t_start + self.shift + plan.t[-1]:
             self.phase, self.current, self.active_since = "stance", None, math.nan
         if self.phase == "landing":

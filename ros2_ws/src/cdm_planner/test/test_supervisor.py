@@ -107,6 +107,55 @@ def test_jumps_queue_in_order_and_ids_are_unique(plan):
         supervisor.add("in_place", plan, 1.0, jump_id=0)
 
 
+def test_a_chained_jump_starts_at_the_measured_touchdown_of_the_jump_before_it(plan):
+    import dataclasses
+
+    chained_plan = dataclasses.replace(
+        plan, spec=dataclasses.replace(plan.spec, name="chained", apex_rise=None, start_from="in_place")
+    )
+    takeoff, touchdown = timeline(plan, 0.5)
+    measured_touchdown = on_grid(touchdown + 0.03)  # late
+    second_takeoff = on_grid(measured_touchdown + 0.006 + plan.t[plan.spec.takeoff_knot])
+
+    def contact(t):  # the first flight, the chained jump's stance, its flight, its landing
+        airborne = on_grid(takeoff) <= t < measured_touchdown or second_takeoff <= t < second_takeoff + 0.4
+        return NONE if airborne else BOTH
+
+    supervisor = JumpSupervisor([("in_place", plan, 0.5)])
+    queued = supervisor.add("chained", chained_plan, touchdown)
+    assert queued.at_touchdown
+    states = run(supervisor, contact, second_takeoff + 0.3)
+    first, second = supervisor.records
+    assert first.touchdown == pytest.approx(measured_touchdown + 0.006, abs=1e-9)
+    # the chained jump became current on the touchdown tick, in its launch, its plan clock from then
+    assert second.name == "chained" and second.t_start == first.touchdown
+    by_time = {round(s.stamp / DT): s for s in states}
+    at_touchdown = by_time[round(first.touchdown / DT)]
+    assert at_touchdown.phase == "launch" and at_touchdown.jump_id == 2 and at_touchdown.shift == 0.0
+    assert at_touchdown.active_since == first.touchdown
+    np.testing.assert_array_equal(at_touchdown.stance_feet, BOTH)
+    assert by_time[round((first.touchdown - DT) / DT)].phase == "flight"
+    assert second.takeoff is not None and second.takeoff >= second_takeoff
+
+
+def test_a_chained_jump_needs_a_jump_before_it_and_never_starts_from_standing(plan):
+    import dataclasses
+
+    chained_plan = dataclasses.replace(
+        plan, spec=dataclasses.replace(plan.spec, name="chained", apex_rise=None, start_from="in_place")
+    )
+    with pytest.raises(ValueError, match="no jump before it"):
+        JumpSupervisor().add("chained", chained_plan, 1.0)
+    supervisor = JumpSupervisor([("in_place", plan, 0.5)])
+    run(supervisor, lambda t: BOTH, 0.6)  # the jump never takes off: still in its launch
+    supervisor.add("chained", chained_plan, 1.0)
+    supervisor.current = None  # as if it had ended without a touchdown
+    supervisor.phase = "stance"
+    states = run(supervisor, lambda t: BOTH, 2.0)
+    assert [d.name for d in supervisor.dropped] == ["chained"] and len(supervisor.records) == 1
+    assert all(not s.active for s in states)
+
+
 def test_phase_codec_round_trip_is_exact():
     state = PhaseState(
         stamp=1.234,

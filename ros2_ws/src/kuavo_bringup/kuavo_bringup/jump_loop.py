@@ -108,11 +108,46 @@ def standing_still(trace: JumpTrace) -> bool:
     return outcome.standing_still(trace.t[1:], speed, trace.contact[1:])
 
 
-def place_jump(kuavo: KuavoModel, trajectory: Trajectory, q: np.ndarray) -> Trajectory:
-    """The library jump started where the robot stands (x, y of the base; heading of the torso)."""
+def placement(trajectory: Trajectory, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """(ground shift, yaw) of :func:`~cdm_planner.online.place_in_world` that starts the library
+    jump where the robot stands at ``q`` (x, y of the base; heading of the torso)."""
     x, y, z, w = q[3:7]
     yaw = float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-    return place_in_world(trajectory, q[0:3] - np.r_[trajectory.q[0, 0:2], 0.0], yaw)
+    return q[0:3] - np.r_[trajectory.q[0, 0:2], 0.0], yaw
+
+
+def place_jump(kuavo: KuavoModel, trajectory: Trajectory, q: np.ndarray) -> Trajectory:
+    """The library jump started where the robot stands (x, y of the base; heading of the torso)."""
+    return place_in_world(trajectory, *placement(trajectory, q))
+
+
+def queue_jumps(library: TrajectoryLibrary, names: tuple[str, ...], q: np.ndarray, t_first: float, rest: float):
+    """The scenario's jumps as (name, placed plan, t_start), and the time after the last one's rest.
+
+    A jump from standing starts ``rest`` after the one before it ends, placed where that one
+    ends (the first where the robot stands at ``q``). A chained jump
+    (:attr:`~cdm_planner.jumps.JumpSpec.start_from`) must follow the entry it starts from:
+    its knot 0 is that entry's touchdown knot in the entry's own frame, so it is placed with
+    the same shift and yaw and planned to start at that touchdown.
+    """
+    jumps, t_next, q_place, previous = [], t_first, q.copy(), None
+    for name in names:
+        trajectory = library.trajectory(name)
+        start_from = trajectory.spec.start_from
+        if start_from is None:
+            where = placement(trajectory, q_place)
+            t_start = t_next
+        else:
+            if previous is None or previous[0] != start_from:
+                raise ValueError(f"{name} starts at the touchdown of {start_from}, so it must follow it")
+            _, where, t_prev, spec_prev = previous
+            t_start = t_prev + spec_prev.touchdown_knot * spec_prev.dt
+        placed = place_in_world(trajectory, *where)
+        jumps.append((name, placed, t_start))
+        previous = (name, where, t_start, trajectory.spec)
+        t_next = t_start + placed.t[-1] + rest
+        q_place = placed.q[-1].copy()
+    return jumps, t_next
 
 
 def run_jumps(
@@ -164,13 +199,8 @@ def run_jumps(
 
         recorder = RunRecorder(bag, kuavo)
     # Plans placed where the robot stands now; later jumps start from the same spot (in place)
-    # or where the previous one ends.
-    jumps, t_next, q_place = [], s.first_jump_at, q.copy()
-    for name in s.jumps if plans is None else ():
-        placed = place_jump(kuavo, library.trajectory(name), q_place)
-        jumps.append((name, placed, t_next))
-        t_next += placed.t[-1] + s.rest
-        q_place = placed.q[-1].copy()
+    # or where the previous one ends, a chained jump at the previous one's touchdown.
+    jumps, t_next = queue_jumps(library, s.jumps, q, s.first_jump_at, s.rest) if plans is None else ([], 0.0)
     if plans is not None:
         jumps = list(plans)
         t_next = max(t0 + plan.t[-1] for _, plan, t0 in jumps) + s.rest if jumps else s.first_jump_at

@@ -3,7 +3,7 @@
 Shared by the in-process loop and ``ik_node`` (supervised), so both send the WBC the same
 reference:
 
-* at the switch to flight and to landing the IK is put back on the measured state
+* at the switch to flight and to landing (or, chained, to the next launch) the IK is put back on the measured state
   (:meth:`~momentum_ik.ik_controller.CentroidalIkController.resync`);
 * measured contact decides the stance from takeoff on: no point in flight, in landing the
   feet the supervisor has seen down since the touchdown (an early or late touchdown is a
@@ -65,8 +65,8 @@ class JumpIk:
     ) -> tuple[IkStep, WbcReference]:
         """One control tick in the supervisor's ``phase`` with its ``stance_feet`` (left, right);
         raises the CMIK's errors (the phase is taken over either way)."""
-        if phase != self.phase and phase in ("flight", "landing"):
-            self.controller.resync(q, v)
+        if phase != self.phase and (phase in ("flight", "landing") or self.phase == "flight"):
+            self.controller.resync(q, v)  # at every switch of contact (a chained jump: flight → launch)
         elif phase == self.phase and phase in self.follow_measured:
             self.controller.follow(q, dt)
         self.phase = phase
