@@ -157,10 +157,13 @@ def touchdown_state(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     return trajectory.q[k].copy(), trajectory.v[k].copy()
 
 
-def chained_guess(template: Trajectory, spec: JumpSpec, start: tuple[np.ndarray, np.ndarray]) -> Trajectory:
+def chained_guess(
+    template: Trajectory, spec: JumpSpec, start: tuple[np.ndarray, np.ndarray], start_feet: np.ndarray
+) -> Trajectory:
     """A primal guess for a chained jump's cold solve: ``template`` (a jump from standing to a
     similar takeoff) shifted in time so that its takeoff knot is ``spec``'s, and on the ground
-    so that its feet at knot 0 are the start's, with knot 0 the start state itself.
+    so that its feet at knot 0 are centred on the start's contact points ``start_feet`` (4, 3),
+    with knot 0 the start state itself.
 
     IPOPT's default start (standing at q* at every knot) puts the feet of every knot where the
     chained jump's start is not; this one starts the iterations from a launch and a flight.
@@ -169,9 +172,9 @@ def chained_guess(template: Trajectory, spec: JumpSpec, start: tuple[np.ndarray,
     if template.spec.dt != spec.dt:
         raise ValueError(f"template {template.spec.name} has knots {template.spec.dt} s apart, {spec.name} {spec.dt} s")
     knots = np.clip(np.arange(N + 1) + template.spec.takeoff_knot - spec.takeoff_knot, 0, len(template.t) - 1)
-    shift = np.zeros(3)
     q0, v0 = (np.asarray(x, dtype=float) for x in start)
-    shift[0:2] = q0[0:2] - template.q[knots[0], 0:2]
+    shift = np.zeros(3)
+    shift[0:2] = np.asarray(start_feet, dtype=float)[:, 0:2].mean(axis=0) - template.rho[knots[0], :, 0:2].mean(axis=0)
     q, v = template.q[knots].copy(), template.v[knots].copy()
     q[:, 0:3] += shift
     q[0], v[0] = q0, v0

@@ -338,7 +338,7 @@ def _solve_chained(planner, spec, specs, solved: dict, directory: Path, kept: di
     else:
         template = load_trajectory(directory / kept[template_spec.name]["file"], template_spec)
     start = touchdown_state(before)
-    guess = chained_guess(template, spec, start)
+    guess = chained_guess(template, spec, start, before.rho[before.spec.touchdown_knot])
     return planner.solve(spec, initial_guess=guess, start=start, cold=True)
 
 

@@ -63,11 +63,11 @@ def test_a_chained_guess_starts_at_the_touchdown_and_keeps_the_templates_takeoff
     k = before.spec.touchdown_knot
     np.testing.assert_array_equal(q0, before.q[k])
     np.testing.assert_array_equal(v0, before.v[k])
-    guess = chained_guess(template, spec, (q0, v0))
+    guess = chained_guess(template, spec, (q0, v0), before.rho[k])
     assert guess.q.shape == (spec.n_intervals + 1, 17) and guess.spec is spec
     np.testing.assert_array_equal(guess.q[0], q0)
     np.testing.assert_array_equal(guess.v[0], v0)
-    shift = q0[0] - template.q[template.spec.takeoff_knot - spec.takeoff_knot, 0]
+    shift = before.rho[k, :, 0].mean() - template.rho[template.spec.takeoff_knot - spec.takeoff_knot, :, 0].mean()
     # knot 8 is the template's takeoff knot 14, moved on the ground by the start's offset
     expected = template.r[template.spec.takeoff_knot] + [shift, 0, 0]
     np.testing.assert_allclose(guess.r[spec.takeoff_knot], expected, atol=1e-12)
