@@ -475,7 +475,7 @@ class KinodynamicPlanner:
                 (H, guess.h),
                 (HD, guess.hd),
                 (RHO, guess.rho.reshape(len(guess.t), -1)),
-                (B, guess.beta.reshape(len(guess.t), -1)),
+                (B, guess.beta.reshape(len(guess.t), -1) / (self.mass * GRAVITY)),  # B is in weight units
             ):
                 opti.set_initial(var, arr.T)
             return

@@ -74,3 +74,13 @@ def test_a_chained_guess_starts_at_the_touchdown_and_keeps_the_templates_takeoff
     np.testing.assert_array_equal(guess.rd[spec.takeoff_knot], template.rd[template.spec.takeoff_knot])
     # past the template's end it holds its last knot
     np.testing.assert_array_equal(guess.beta[-1], template.beta[-1])
+
+
+def test_a_warm_start_from_the_solution_itself_takes_a_few_iterations():
+    """The guess's β is in newtons, the NLP's in units of the weight m g: the warm start set
+    it 338× too large (6 IPOPT iterations from the exact solution of forward_1.0; 3 now)."""
+    library = TrajectoryLibrary.load(source_library_dir())
+    stored = library.trajectory("forward_1.0")
+    again = KinodynamicPlanner().solve(stored.spec, initial_guess=stored)
+    assert again.stats["warm_started"] and again.stats["iterations"] <= 4
+    np.testing.assert_allclose(again.q, stored.q, atol=1e-6)
