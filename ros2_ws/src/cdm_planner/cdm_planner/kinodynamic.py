@@ -463,6 +463,12 @@ class KinodynamicPlanner:
     ) -> None:
         Q, V, R_, RD, RDD, H, HD, RHO, B = (var[k] for k in ("q", "v", "r", "rd", "rdd", "h", "hd", "rho", "beta"))
         if guess is not None and guess.q.shape[0] == spec.n_intervals + 1:
+            # B is in units of the weight m g, the guess's β in newtons. A warm start (with the
+            # guess's multipliers) keeps setting B to the newtons, 338× too large, which IPOPT then
+            # pushes inside its bounds: in B's own units warm starts from the nearest entry took
+            # 6 / 19 / 8 iterations at 0.25 / 0.75 / 1.25 m/s (13 / 16 / 15 as they are) but 165 at
+            # 1.75 m/s (46), past the 100-iteration warm cap; a larger bound push (1e-3) gave 155.
+            beta_unit = 1.0 if multipliers else self.mass * GRAVITY
             opti.set_initial(opti.lam_g, 0.0)
             if multipliers and guess.multipliers is not None and guess.multipliers.size == opti.ng:
                 opti.set_initial(opti.lam_g, guess.multipliers)
@@ -475,7 +481,7 @@ class KinodynamicPlanner:
                 (H, guess.h),
                 (HD, guess.hd),
                 (RHO, guess.rho.reshape(len(guess.t), -1)),
-                (B, guess.beta.reshape(len(guess.t), -1) / (self.mass * GRAVITY)),  # B is in weight units
+                (B, guess.beta.reshape(len(guess.t), -1) / beta_unit),
             ):
                 opti.set_initial(var, arr.T)
             return

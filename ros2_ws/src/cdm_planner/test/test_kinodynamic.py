@@ -76,11 +76,24 @@ def test_a_chained_guess_starts_at_the_touchdown_and_keeps_the_templates_takeoff
     np.testing.assert_array_equal(guess.beta[-1], template.beta[-1])
 
 
-def test_a_warm_start_from_the_solution_itself_takes_a_few_iterations():
-    """The guess's β is in newtons, the NLP's in units of the weight m g: the warm start set
-    it 338× too large (6 IPOPT iterations from the exact solution of forward_1.0; 3 now)."""
+ITERATIONS_FROM_THE_SOLUTION = 15
+
+
+def test_a_primal_guess_is_set_in_the_nlps_units():
+    """A cold solve seeded with a primal guess (:func:`chained_guess`'s path) converts the guess's
+    β from newtons to the NLP's units of m g: from the exact solution of forward_1.0 it
+    converges in 10 IPOPT iterations, against 35 with β 338× too large (measured)."""
+    import dataclasses
+
+    from cdm_planner.kinodynamic import GRAVITY
+
     library = TrajectoryLibrary.load(source_library_dir())
     stored = library.trajectory("forward_1.0")
-    again = KinodynamicPlanner().solve(stored.spec, initial_guess=stored)
-    assert again.stats["warm_started"] and again.stats["iterations"] <= 4
+    planner = KinodynamicPlanner()
+    again = planner.solve(stored.spec, initial_guess=stored, cold=True)
+    assert again.stats["iterations"] <= ITERATIONS_FROM_THE_SOLUTION
     np.testing.assert_allclose(again.q, stored.q, atol=1e-6)
+    scaled = dataclasses.replace(stored, beta=stored.beta * planner.mass * GRAVITY)
+    assert (
+        planner.solve(stored.spec, initial_guess=scaled, cold=True).stats["iterations"] > ITERATIONS_FROM_THE_SOLUTION
+    )
