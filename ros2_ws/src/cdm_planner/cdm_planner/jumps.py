@@ -105,4 +105,32 @@ FORWARD = (
     # from a warm start at twice the cost; 0.4 s converges sagittal from a cold start.
     JumpSpec("forward_2.0", takeoff_velocity_x=2.0, flight_duration=0.4, max_tilt_deg=30.0, sagittal=True),
 )
-LIBRARY = (IN_PLACE, *FORWARD)
+
+
+def _chained(name: str, velocity: float, start_from: str) -> JumpSpec:
+    return JumpSpec(
+        name,
+        takeoff_velocity_x=velocity,
+        launch_duration=0.3,
+        flight_duration=0.3,
+        max_tilt_deg=30.0,
+        sagittal=True,
+        start_from=start_from,
+    )
+
+
+# Continuous jumping (Case 2): each lands into the next launch instead of stopping. From a
+# forward jump's touchdown (CoM 0.10-0.15 m behind the feet, falling at 1.4 m/s) a stance of
+# 0.3 s absorbs the fall and relaunches; with 0.4 or 0.5 s IPOPT found the 2.0 m/s relaunch
+# infeasible (2619 / 2229 iterations): the CoM would travel past the feet's reach. A run of
+# chained jumps reuses the entry of its velocity after any jump with a similar touchdown; the
+# step down after a 2.0 m/s flight starts from that flight's faster, steeper touchdown. A 2.0
+# m/s relaunch from it did not converge (3000 iterations, cold).
+CHAINED = (
+    _chained("chained_0.5", 0.5, "forward_0.5"),
+    _chained("chained_1.0", 1.0, "forward_1.0"),
+    _chained("chained_1.5", 1.5, "forward_1.5"),
+    _chained("chained_2.0", 2.0, "forward_1.5"),
+    _chained("chained_1.5_after_2.0", 1.5, "chained_2.0"),
+)
+LIBRARY = (IN_PLACE, *FORWARD, *CHAINED)

@@ -257,11 +257,12 @@ def generate(
                     f"{spec.name} in {directory} is missing or was solved for another spec; re-solve it too"
                 )
             kept[spec.name] = rows[spec.name] | {"spec": dataclasses.asdict(spec)}
+        for spec in specs:  # a kept chained entry solved from the touchdown of a re-solved one would be stale
+            if spec.name in kept and spec.start_from is not None and spec.start_from not in kept:
+                raise LibraryError(f"{spec.name} starts from {spec.start_from}, which is re-solved: re-solve it too")
     solved, by_name = [], {}
     for spec in specs:
         if spec.name in kept:
-            if spec.start_from is not None and spec.start_from not in kept:
-                raise LibraryError(f"{spec.name} starts from {spec.start_from}, which is re-solved: re-solve it too")
             log(f"keeping {spec.name}")
             continue
         log(f"solving {spec.name} …")

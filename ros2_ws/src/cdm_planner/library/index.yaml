@@ -30,6 +30,7 @@ entries:
     dt: 0.05
     max_tilt_deg: null
     sagittal: false
+    start_from: null
   file: in_place.npz
   sha256: 1a5c41a2e2cf8b4fc3beba569fa92195b8c332c11c9c12223f2d81aa877496b5
   solver:
@@ -93,6 +94,7 @@ entries:
     dt: 0.05
     max_tilt_deg: null
     sagittal: false
+    start_from: null
   file: forward_0.5.npz
   sha256: 957ae37d79c4aa0bd8f849b68bed34a5037eba2a7abd203175a18b9aba2d5435
   solver:
@@ -156,6 +158,7 @@ entries:
     dt: 0.05
     max_tilt_deg: null
     sagittal: false
+    start_from: null
   file: forward_1.0.npz
   sha256: e9adb5b0895c584b5fa16335f90a3bbb660e04877964fb02766fc854a17fd3a6
   solver:
@@ -219,6 +222,7 @@ entries:
     dt: 0.05
     max_tilt_deg: null
     sagittal: false
+    start_from: null
   file: forward_1.5.npz
   sha256: f9020d6307d4fe903f4a3847bedc1edae64cba7ce32ef1f59fb9171e64ec5713
   solver:
@@ -282,6 +286,7 @@ entries:
     dt: 0.05
     max_tilt_deg: 30.0
     sagittal: true
+    start_from: null
   file: forward_2.0.npz
   sha256: ce9ab42d0e08d3fc5014d1f0d2cdcce1b8833751f44f4baaf491d5c11a697d7c
   solver:
@@ -336,3 +341,328 @@ entries:
     foot_clearance: 0.129244
     flight_distance: 0.801337
     final_x: 1.165585
+- spec:
+    name: chained_0.5
+    takeoff_velocity_x: 0.5
+    apex_rise: null
+    launch_duration: 0.3
+    flight_duration: 0.3
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: 30.0
+    sagittal: true
+    start_from: forward_0.5
+  file: chained_0.5.npz
+  sha256: 3d4b34973a69a8845e21b776bc7876f0d83876235780c28055f9aa3bdab872f5
+  solver:
+    status: Solve_Succeeded
+    iterations: 12
+    wall_time_s: 21.666
+    cost: 541.4113001707116
+  torque_peak_ratio:
+    l_hip_yaw: 0.0
+    l_hip_roll: 0.0
+    l_hip_pitch: 0.1433
+    l_knee_pitch: 0.6672
+    l_ankle_pitch: 0.1866
+    r_hip_yaw: 0.0
+    r_hip_roll: 0.0
+    r_hip_pitch: 0.1433
+    r_knee_pitch: 0.6672
+    r_ankle_pitch: 0.1866
+  verification:
+    linear_dynamics: 1.71e-13
+    angular_dynamics: 3.33e-11
+    integration: 3.55e-15
+    configuration: 8.7e-14
+    momentum: 5.57e-11
+    com: 3.31e-14
+    contact_points: 1.35e-13
+    stance_slip: 8.59e-14
+    flight_force: 1.77e-12
+    pyramid: 0.0
+    friction: -1.64e-13
+    beta_negative: -4.41e-14
+    force_limit: -1740.0
+    xi_margin: -0.0445
+    joint_limit: -0.078
+    torque_ratio: 0.667
+    quaternion_norm: 8.66e-15
+    tilt: 10.7
+    takeoff_velocity_error: 7.77e-16
+    apex_rise_error: 0.0
+  base_wrench_max:
+  - 466.309
+  - 0.0
+  - 333.693
+  - 0.0
+  - 31.257
+  - 0.0
+  targets:
+    takeoff_velocity_x: 0.5
+    takeoff_velocity_z: 1.523303
+    apex_rise: 0.100214
+    peak_com_rise: 0.100854
+    foot_clearance: 0.066131
+    flight_distance: 0.149562
+    final_x: 0.289358
+- spec:
+    name: chained_1.0
+    takeoff_velocity_x: 1.0
+    apex_rise: null
+    launch_duration: 0.3
+    flight_duration: 0.3
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: 30.0
+    sagittal: true
+    start_from: forward_1.0
+  file: chained_1.0.npz
+  sha256: a6556a7baafa850a8047d51e26ecdda0cc8d6fc56d512e237489db78b1bb8572
+  solver:
+    status: Solve_Succeeded
+    iterations: 23
+    wall_time_s: 4.758
+    cost: 750.8171616378125
+  torque_peak_ratio:
+    l_hip_yaw: 0.0
+    l_hip_roll: 0.0
+    l_hip_pitch: 0.2711
+    l_knee_pitch: 0.7019
+    l_ankle_pitch: 0.3147
+    r_hip_yaw: 0.0
+    r_hip_roll: 0.0
+    r_hip_pitch: 0.2711
+    r_knee_pitch: 0.7019
+    r_ankle_pitch: 0.3147
+  verification:
+    linear_dynamics: 1.14e-13
+    angular_dynamics: 2.75e-11
+    integration: 7.14e-16
+    configuration: 1.1e-14
+    momentum: 3.02e-12
+    com: 5.55e-15
+    contact_points: 3.43e-14
+    stance_slip: 3.97e-14
+    flight_force: 1.88e-13
+    pyramid: 0.0
+    friction: 8.45e-06
+    beta_negative: 3.38e-06
+    force_limit: -1650.0
+    xi_margin: -0.0379
+    joint_limit: -0.0349
+    torque_ratio: 0.702
+    quaternion_norm: 1.78e-15
+    tilt: 17.4
+    takeoff_velocity_error: 8.88e-16
+    apex_rise_error: 0.0
+  base_wrench_max:
+  - 694.2
+  - 0.0
+  - 619.952
+  - 0.0
+  - 45.359
+  - 0.0
+  targets:
+    takeoff_velocity_x: 1.0
+    takeoff_velocity_z: 1.526342
+    apex_rise: 0.099368
+    peak_com_rise: 0.100068
+    foot_clearance: 0.06842
+    flight_distance: 0.299403
+    final_x: 0.584567
+- spec:
+    name: chained_1.5
+    takeoff_velocity_x: 1.5
+    apex_rise: null
+    launch_duration: 0.3
+    flight_duration: 0.3
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: 30.0
+    sagittal: true
+    start_from: forward_1.5
+  file: chained_1.5.npz
+  sha256: 34b00f939fe30d146b17b0557bd19aeb368982128863d1bc66d5961f19d631f1
+  solver:
+    status: Solve_Succeeded
+    iterations: 25
+    wall_time_s: 4.972
+    cost: 1095.2537122195204
+  torque_peak_ratio:
+    l_hip_yaw: 0.0
+    l_hip_roll: 0.0
+    l_hip_pitch: 0.4581
+    l_knee_pitch: 0.6173
+    l_ankle_pitch: 0.4539
+    r_hip_yaw: 0.0
+    r_hip_roll: 0.0
+    r_hip_pitch: 0.4581
+    r_knee_pitch: 0.6173
+    r_ankle_pitch: 0.4539
+  verification:
+    linear_dynamics: 1.14e-13
+    angular_dynamics: 2.66e-13
+    integration: 8.88e-16
+    configuration: 4.73e-15
+    momentum: 4.26e-14
+    com: 1.22e-15
+    contact_points: 1.78e-15
+    stance_slip: 1.22e-15
+    flight_force: 1.02e-13
+    pyramid: 0.0
+    friction: 8.45e-06
+    beta_negative: 3.38e-06
+    force_limit: -1560.0
+    xi_margin: -0.0305
+    joint_limit: 2.09e-08
+    torque_ratio: 0.617
+    quaternion_norm: 1.11e-15
+    tilt: 25.0
+    takeoff_velocity_error: 2.22e-16
+    apex_rise_error: 0.0
+  base_wrench_max:
+  - 930.704
+  - 0.0
+  - 923.886
+  - 0.0
+  - 53.371
+  - 0.0
+  targets:
+    takeoff_velocity_x: 1.5
+    takeoff_velocity_z: 1.469035
+    apex_rise: 0.107427
+    peak_com_rise: 0.108102
+    foot_clearance: 0.054176
+    flight_distance: 0.449619
+    final_x: 0.876242
+- spec:
+    name: chained_2.0
+    takeoff_velocity_x: 2.0
+    apex_rise: null
+    launch_duration: 0.3
+    flight_duration: 0.3
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: 30.0
+    sagittal: true
+    start_from: forward_1.5
+  file: chained_2.0.npz
+  sha256: 28bec671566f51b9b0344f20261652588e8baeaa0036a9e4fa4fca10038e2c70
+  solver:
+    status: Solve_Succeeded
+    iterations: 1963
+    wall_time_s: 516.562
+    cost: 3335.3796991996696
+  torque_peak_ratio:
+    l_hip_yaw: 0.1037
+    l_hip_roll: 0.3046
+    l_hip_pitch: 0.8726
+    l_knee_pitch: 0.9
+    l_ankle_pitch: 0.5528
+    r_hip_yaw: 0.1037
+    r_hip_roll: 0.3046
+    r_hip_pitch: 0.8726
+    r_knee_pitch: 0.9
+    r_ankle_pitch: 0.5528
+  verification:
+    linear_dynamics: 2.27e-13
+    angular_dynamics: 5.6e-12
+    integration: 2.88e-15
+    configuration: 5.59e-14
+    momentum: 9.9e-13
+    com: 2.17e-13
+    contact_points: 1.72e-12
+    stance_slip: 4.81e-12
+    flight_force: 1.43e-12
+    pyramid: 0.0
+    friction: 8.46e-06
+    beta_negative: 3.38e-06
+    force_limit: -1520.0
+    xi_margin: 1.25e-08
+    joint_limit: 2.09e-08
+    torque_ratio: 0.9
+    quaternion_norm: 2.11e-15
+    tilt: 30.0
+    takeoff_velocity_error: 4.0e-15
+    apex_rise_error: 0.0
+  base_wrench_max:
+  - 1035.845
+  - 0.0
+  - 1282.935
+  - 0.0
+  - 88.81
+  - 0.0
+  targets:
+    takeoff_velocity_x: 2.0
+    takeoff_velocity_z: 1.423157
+    apex_rise: 0.084049
+    peak_com_rise: 0.108568
+    foot_clearance: 0.011853
+    flight_distance: 0.598117
+    final_x: 1.056539
+- spec:
+    name: chained_1.5_after_2.0
+    takeoff_velocity_x: 1.5
+    apex_rise: null
+    launch_duration: 0.3
+    flight_duration: 0.3
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: 30.0
+    sagittal: true
+    start_from: chained_2.0
+  file: chained_1.5_after_2.0.npz
+  sha256: 98a03554c4f00ab46e8e052c0e9e1ceebb7710c3fee5007cd0cbe51ce2fb7e02
+  solver:
+    status: Solve_Succeeded
+    iterations: 47
+    wall_time_s: 7.378
+    cost: 1495.4805810420387
+  torque_peak_ratio:
+    l_hip_yaw: 0.0
+    l_hip_roll: 0.0
+    l_hip_pitch: 0.4365
+    l_knee_pitch: 0.7607
+    l_ankle_pitch: 0.2658
+    r_hip_yaw: 0.0
+    r_hip_roll: 0.0
+    r_hip_pitch: 0.4365
+    r_knee_pitch: 0.7607
+    r_ankle_pitch: 0.2658
+  verification:
+    linear_dynamics: 1.71e-13
+    angular_dynamics: 2.19e-12
+    integration: 4.44e-16
+    configuration: 3.0e-15
+    momentum: 2.01e-13
+    com: 1.33e-15
+    contact_points: 1.98e-14
+    stance_slip: 2.57e-14
+    flight_force: 7.51e-14
+    pyramid: 0.0
+    friction: 8.45e-06
+    beta_negative: 3.38e-06
+    force_limit: -1590.0
+    xi_margin: 1.25e-08
+    joint_limit: 2.09e-08
+    torque_ratio: 0.761
+    quaternion_norm: 2.44e-15
+    tilt: 30.0
+    takeoff_velocity_error: 0.0
+    apex_rise_error: 0.0
+  base_wrench_max:
+  - 753.544
+  - 0.0
+  - 989.388
+  - 0.0
+  - 63.396
+  - 0.0
+  targets:
+    takeoff_velocity_x: 1.5
+    takeoff_velocity_z: 1.498984
+    apex_rise: 0.145258
+    peak_com_rise: 0.146022
+    foot_clearance: 0.048436
+    flight_distance: 0.45025
+    final_x: 0.892951

@@ -87,7 +87,11 @@ def test_the_tilt_bound_holds(library, kuavo, name):
     tr = library.trajectory(name)
     tilt = verify(tr, kuavo, CONFIG).tilt
     # to IPOPT's bound relaxation (measured 2.3e-6° over for forward_2.0)
-    assert tr.spec.max_tilt_deg - 0.5 <= tilt <= tr.spec.max_tilt_deg + 1e-4
+    assert tilt <= tr.spec.max_tilt_deg + 1e-4
+    if name in ("forward_2.0", "chained_2.0", "chained_1.5_after_2.0"):
+        # active where it was needed (measured 30.0°); the chained 0.5, 1.0 and 1.5 m/s jumps
+        # stay below it (10.7°, 17.4°, 25.0°)
+        assert tilt >= tr.spec.max_tilt_deg - 0.5
 
 
 @pytest.mark.parametrize("name", [s.name for s in LIBRARY if s.sagittal])
@@ -119,7 +123,7 @@ def test_only_re_solves_the_named_entries(tmp_path):
     lib = copy_library(tmp_path)
     before = {p.name: p.read_bytes() for p in lib.glob("*.npz")}
     stored = TrajectoryLibrary.load(lib)
-    name = LIBRARY[1].name
+    name = LIBRARY[0].name  # no chained entry starts from it
 
     class Replay:  # stands in for IPOPT: returns the stored solution
         config = CONFIG
@@ -140,6 +144,9 @@ def test_only_re_solves_the_named_entries(tmp_path):
             assert entry.sha256 == stored.entry(entry.spec.name).sha256
     with pytest.raises(LibraryError, match="no library jump named nope"):
         lib_module.generate(LIBRARY, lib, planner=Replay(), plots=False, only=("nope",))
+    # a chained entry solved from the touchdown of a re-solved one would be stale
+    with pytest.raises(LibraryError, match=r"chained_0\.5 starts from forward_0\.5, which is re-solved"):
+        lib_module.generate(LIBRARY, lib, planner=Replay(), plots=False, only=("forward_0.5",))
 
 
 def test_a_jump_spec_refuses_a_bad_tilt_bound():
@@ -207,3 +214,17 @@ def test_the_fingerprint_ignores_iteration_caps_only():
     assert fingerprint(PlannerConfig(max_iter=7, warm_max_iter=3)) == fingerprint(PlannerConfig())
     assert fingerprint(PlannerConfig(position_integration="euler")) != fingerprint(PlannerConfig())
     assert fingerprint(PlannerConfig(f_max=1500.0)) != fingerprint(PlannerConfig())
+
+
+@pytest.mark.parametrize("name", [s.name for s in LIBRARY if s.start_from is not None])
+def test_a_chained_entry_starts_at_the_touchdown_of_its_entry(library, name):
+    """:attr:`JumpSpec.start_from`: knot 0 is that entry's touchdown knot, configuration and
+    velocity (the feet where it landed, moving), and the jump pushes from there."""
+    tr = library.trajectory(name)
+    before = library.trajectory(tr.spec.start_from)
+    k = before.spec.touchdown_knot
+    np.testing.assert_allclose(tr.q[0], before.q[k], atol=1e-9)
+    np.testing.assert_allclose(tr.v[0], before.v[k], atol=1e-9)
+    np.testing.assert_allclose(tr.rho[0], before.rho[k], atol=1e-9)
+    assert tr.stance[0] and np.linalg.norm(tr.rd[0]) > 1.0  # on the ground, not standing still
+    assert library.entry(name).spec.start_from == tr.spec.start_from
