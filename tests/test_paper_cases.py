@@ -109,3 +109,48 @@ def test_case2_lands_the_jumps_at_0_5_1_0_and_1_5_m_per_s(case2):
 )
 def test_case2_ten_forward_jumps_land(case2):
     assert len(case2.jumps) == 10 and all(j.landed for j in case2.jumps) and not case2.fallen
+
+
+@pytest.fixture(scope="module")
+def case2_continuous():
+    return run_jumps(load_scenario("case2_continuous").scenario)
+
+
+def plan_cycle_distance(plan, chained_next: bool) -> float:
+    """The plan's CoM travel over its jump cycle: to its touchdown when the next jump is chained
+    (that touchdown starts it), else to its end."""
+    end = plan.spec.touchdown_knot if chained_next else -1
+    return float(plan.r[end, 0] - plan.r[0, 0])
+
+
+def test_case2_continuous_lands_its_jumps_at_0_5_and_1_0_m_per_s_and_the_first_at_1_5(case2_continuous):
+    """Case 2 jumped continuously (noise on, seed 0): the first jump from standing, each later one
+    chained to the touchdown of the one before (its launch is that jump's landing). A chained
+    jump's landing is judged up to the next takeoff, so the next launch's lean counts against
+    it. The three jumps at 0.5 m/s, the three at 1.0 and the first at 1.5 land."""
+    from cdm_planner.library import TrajectoryLibrary
+
+    library = TrajectoryLibrary.load()
+    names = load_scenario("case2_continuous").scenario.jumps
+    assert names[:8] == ("forward_0.5",) + ("chained_0.5",) * 2 + ("chained_1.0",) * 3 + ("chained_1.5",) * 2
+    jumps = case2_continuous.jumps
+    assert len(jumps) >= 8
+    for n, (jump, name) in enumerate(zip(jumps[:7], names, strict=False)):
+        assert jump.name == name and jump.t_start == (jumps[n - 1].touchdown if n else jump.t_start)
+        assert jump.landed, (n, name, jump.peak_tilt)
+        plan = library.trajectory(name)
+        chained_next = library.trajectory(names[n + 1]).spec.start_from is not None
+        assert jump.distance > 0.8 * plan_cycle_distance(plan, chained_next), (n, name, jump.distance)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "Case 2, continuous: the relaunch into the 2.0 m/s jump pitches the torso past the 30° "
+        "bound, and the second 2.0 m/s relaunch falls (README)"
+    ),
+)
+def test_case2_continuous_all_jumps_land_and_the_robot_stands(case2_continuous):
+    n = len(load_scenario("case2_continuous").scenario.jumps)
+    assert len(case2_continuous.jumps) == n and not case2_continuous.fallen
+    assert all(j.landed for j in case2_continuous.jumps) and standing_still(case2_continuous)

@@ -126,25 +126,31 @@ def queue_jumps(library: TrajectoryLibrary, names: tuple[str, ...], q: np.ndarra
 
     A jump from standing starts ``rest`` after the one before it ends, placed where that one
     ends (the first where the robot stands at ``q``). A chained jump
-    (:attr:`~cdm_planner.jumps.JumpSpec.start_from`) must follow the entry it starts from:
-    its knot 0 is that entry's touchdown knot in the entry's own frame, so it is placed with
-    the same shift and yaw and planned to start at that touchdown.
+    (:attr:`~cdm_planner.jumps.JumpSpec.start_from`) follows a jump with a flight: it is
+    planned to start at that jump's touchdown, placed with its heading so that the chained
+    plan's feet at knot 0 are that jump's at its touchdown knot. After the entry it was solved
+    from this is exact; after another (itself, say, in a run of chained jumps) its start state
+    is the nominal touchdown of a similar jump, and the MPC, anchored to the measured feet at
+    the touchdown, starts from the measured state either way.
     """
     jumps, t_next, q_place, previous = [], t_first, q.copy(), None
     for name in names:
         trajectory = library.trajectory(name)
-        start_from = trajectory.spec.start_from
-        if start_from is None:
+        if trajectory.spec.start_from is None:
             where = placement(trajectory, q_place)
             t_start = t_next
         else:
-            if previous is None or previous[0] != start_from:
-                raise ValueError(f"{name} starts at the touchdown of {start_from}, so it must follow it")
-            _, where, t_prev, spec_prev = previous
-            t_start = t_prev + spec_prev.touchdown_knot * spec_prev.dt
+            if previous is None or previous[1].stance.all():
+                raise ValueError(f"{name} starts at a touchdown, so it must follow a jump")
+            _, placed_before, t_before, yaw = previous
+            td = placed_before.spec.touchdown_knot
+            feet = placed_before.rho[td, :, 0:2].mean(axis=0)
+            turned = place_in_world(trajectory, np.zeros(3), yaw)
+            where = (np.r_[feet - turned.rho[0, :, 0:2].mean(axis=0), 0.0], yaw)
+            t_start = t_before + placed_before.t[td]
         placed = place_in_world(trajectory, *where)
         jumps.append((name, placed, t_start))
-        previous = (name, where, t_start, trajectory.spec)
+        previous = (name, placed, t_start, where[1])
         t_next = t_start + placed.t[-1] + rest
         q_place = placed.q[-1].copy()
     return jumps, t_next
@@ -275,15 +281,25 @@ def run_jumps(
         # down and still up when the next jump starts (or the run ends), the torso's peak tilt
         # from takeoff until then below outcome.LANDED_TILT, both feet down at the end (the
         # review, which has no plan start times, ends the window at the next takeoff).
-        until = supervisor.records[n + 1].t_start if n + 1 < len(supervisor.records) else np.inf
+        following = supervisor.records[n + 1] if n + 1 < len(supervisor.records) else None
+        until = following.t_start if following is not None else np.inf
+        cycle = (t_arr >= record.t_start) & (t_arr < until)
+        if cycle.any():
+            record.distance = float(com[cycle][-1, 0] - com[cycle][0, 0])  # CoM x over the jump cycle
+        chained = following is not None and following.t_start == record.touchdown
+        if chained:
+            # Its landing is the next jump's launch: judged up to that jump's takeoff (as the
+            # review does), both feet down at some tick of that stance.
+            until = following.takeoff if following.takeoff is not None else np.inf
         done = (t_arr >= record.t_start) & (t_arr < until)
-        if done.any():
-            record.distance = float(com[done][-1, 0] - com[done][0, 0])  # CoM x over the jump cycle
         after = done & (t_arr >= (record.takeoff or np.inf))
         if after.any():
             record.peak_tilt = float(tilt[after].max())
         record.no_fall = record.touchdown is not None and (fallen is None or fall_time > until)
-        feet_down = done.any() and bool(contact[np.flatnonzero(done)[-1]].all())
+        if chained:
+            feet_down = bool(contact[done & (t_arr >= record.touchdown)].all(axis=1).any())
+        else:
+            feet_down = done.any() and bool(contact[np.flatnonzero(done)[-1]].all())
         record.landed = outcome.landed(record.no_fall, record.peak_tilt, feet_down)
     return JumpTrace(
         t=t_arr,

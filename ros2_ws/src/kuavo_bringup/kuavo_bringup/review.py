@@ -176,8 +176,8 @@ def plan_targets(bag: Path) -> np.ndarray:
 
 
 def launch_starts(bag: Path, counts: dict[str, int] | None = None) -> np.ndarray | None:
-    """Sim-time stamps [s] at which the jump supervisor's phase turns to "launch"; None if the
-    bag has no phases.
+    """Sim-time stamps [s] at which the jump supervisor's phase turns to "launch" from standing
+    (not a chained jump's, straight from flight); None if the bag has no phases.
 
     From /supervisor/phase where the bag has it (the node graph's ``supervisor_node``: one
     message per control tick, ``stamp_ns`` the state tick it answers), else from /diagnostics
@@ -203,7 +203,9 @@ def launch_starts(bag: Path, counts: dict[str, int] | None = None) -> np.ndarray
         return None
     starts, previous = [], None
     for t_stamp, phase in ticks:
-        if phase == "launch" and previous != "launch":
+        # A launch straight from flight is a chained jump's, whose launch is the landing of the
+        # jump before: that jump's window runs on to the next takeoff, so it is left out.
+        if phase == "launch" and previous not in ("launch", "flight"):
             starts.append(t_stamp)
         previous = phase
     return np.array(starts)
