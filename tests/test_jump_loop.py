@@ -233,3 +233,52 @@ def test_review_takes_launches_from_the_supervisors_phase_topic(tmp_path):
             bag.write("/diagnostics", diagnostics(t, phase), round(t * 1e9))
     np.testing.assert_allclose(launch_starts(both), [0.5, 2.5], atol=1e-9)
     np.testing.assert_allclose(launch_starts(diagnostics_only), [0.5, 2.5], atol=1e-9)
+
+
+def test_chained_jumps_are_queued_at_the_touchdown_of_the_jump_before_them():
+    """:func:`queue_jumps`: a chained jump is planned to start at the previous plan's touchdown,
+    its knot-0 feet where that plan's feet land; a jump from standing after it starts ``rest``
+    after its end, where it ends; a chained jump cannot come first."""
+    import itertools
+
+    from cdm_planner.library import TrajectoryLibrary
+    from kuavo_bringup.jump_loop import queue_jumps
+    from kuavo_description.model import load_kuavo
+
+    library, q = TrajectoryLibrary.load(), load_kuavo().q_nominal.copy()
+    q[0:2] = [0.3, -0.1]
+    names = ("forward_1.5", "chained_1.5", "chained_1.5", "forward_1.0")
+    jumps, t_end = queue_jumps(library, names, q, 0.5, 0.3)
+    assert [name for name, _, _ in jumps] == list(names)
+    for (_, before, t_before), (_, chained, t_chained) in itertools.pairwise(jumps[:3]):
+        td = before.spec.touchdown_knot
+        assert t_chained == t_before + before.t[td]
+        np.testing.assert_allclose(chained.rho[0, :, 0:2].mean(axis=0), before.rho[td, :, 0:2].mean(axis=0), atol=1e-12)
+    (_, last_chained, t_last_chained), (_, standing, t_standing) = jumps[2], jumps[3]
+    assert t_standing == t_last_chained + last_chained.t[-1] + 0.3
+    np.testing.assert_allclose(standing.q[0, 0:2], last_chained.q[-1, 0:2], atol=1e-12)
+    assert t_end == t_standing + standing.t[-1] + 0.3
+    with pytest.raises(ValueError, match="must follow a jump"):
+        queue_jumps(library, ("chained_1.0",), q, 0.5, 0.3)
+
+
+def test_review_leaves_out_a_chained_launch_so_the_landing_runs_to_the_next_takeoff(tmp_path):
+    """A chained jump's launch starts straight from the flight before it (the supervisor skips the
+    landing): that launch is the previous jump's landing, so it does not end that jump's window."""
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from kuavo_bringup.bag_writer import BagWriter
+    from kuavo_bringup.review import launch_starts
+
+    ticks = [(0.0, "stance"), (0.5, "launch"), (1.0, "flight"), (1.3, "launch"), (1.6, "flight"), (1.9, "landing")]
+    ticks += [(3.0, "stance"), (3.5, "launch")]
+    with BagWriter(tmp_path / "bag") as bag:
+        for t, phase in ticks:
+            array = DiagnosticArray()
+            array.header.stamp = Time(sec=int(t), nanosec=round((t % 1) * 1e9))
+            status = DiagnosticStatus(name="supervisor")
+            status.values = [KeyValue(key="phase", value=phase)]
+            array.status = [status]
+            bag.write("/diagnostics", array, round(t * 1e9))
+    np.testing.assert_allclose(launch_starts(tmp_path / "bag"), [0.5, 3.5], atol=1e-9)
