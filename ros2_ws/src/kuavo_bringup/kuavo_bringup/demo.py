@@ -17,9 +17,9 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
    (``review.png``, ``review.json``). Default: ``case3``, the paper's three in-place jumps
-   with sensor noise on; ``--paper`` adds Cases 2 and 1 in full (Case 2 lands its six jumps
-   at 0.5 and 1.0 m/s and one of its two at 1.5 m/s, whose other tilts past the 30° bound,
-   and falls in its ninth, the first at 2.0 m/s; Case 1 lands).
+   with sensor noise on; ``--paper`` adds Cases 2 and 1 in full (Case 2 lands its eight jumps
+   at 0.5, 1.0 and 1.5 m/s and falls in its ninth, the first at 2.0 m/s; Case 1 lands);
+   ``--scenarios case2_continuous`` jumps Case 2 continuously (chained jumps: 7 land, README).
 
 Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
 robot ends standing in 1 and 2 and every jump of 3 and 4 landed.
