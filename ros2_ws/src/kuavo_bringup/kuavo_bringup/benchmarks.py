@@ -136,7 +136,10 @@ def bench_planner(quick: bool) -> list[BenchResult]:
             setups.append(first - trajectory.stats["wall_time_s"])
         return trajectory.stats["wall_time_s"], trajectory.stats["iterations"]
 
-    cold_names = ["forward_1.0"] if quick else list(library.names)
+    # Jumps from standing; a chained entry's cold solve needs its start entry's touchdown and
+    # seed (``./kuavo plan-library`` records its IPOPT statistics in index.yaml).
+    from_standing = [e.spec.name for e in library.entries if e.spec.start_from is None]
+    cold_names = ["forward_1.0"] if quick else from_standing
     for name in cold_names:
         spec = library.entry(name).spec
         runs = [solve(spec) for _ in range(repeats)]
