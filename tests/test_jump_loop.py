@@ -282,3 +282,23 @@ def test_review_leaves_out_a_chained_launch_so_the_landing_runs_to_the_next_take
             array.status = [status]
             bag.write("/diagnostics", array, round(t * 1e9))
     np.testing.assert_allclose(launch_starts(tmp_path / "bag"), [0.5, 3.5], atol=1e-9)
+
+
+def test_review_ends_a_chained_landing_at_the_next_takeoff_and_its_cycle_at_the_next_touchdown():
+    """A jump whose landing is the next (chained) jump's launch: its tilt and feet-down window runs
+    to the next takeoff, with both feet down at some tick of that stance (here the left foot lifts
+    20 ms before the takeoff), and its distance to the chained launch, as the loop counts it."""
+    import dataclasses
+
+    from kuavo_bringup.review import detect_jumps
+
+    s = _two_jump_series()
+    contact = s.contact.copy()
+    contact[(s.t >= 2.98) & (s.t < 3.0), 0] = False
+    s = dataclasses.replace(s, contact=contact, launches=np.array([0.3]), chained_launches=np.array([1.306]))
+    first = detect_jumps(s)[0]
+    assert first.landed
+    k_start, k_end = 0, np.searchsorted(s.t, 1.306)  # from 1 s before its takeoff (the review's launch)
+    assert first.distance == pytest.approx(s.p_W_com[k_end - 1, 0] - s.p_W_com[k_start, 0], abs=1e-12)
+    unchained = detect_jumps(dataclasses.replace(s, chained_launches=None))[0]
+    assert not unchained.landed  # the tick before the next takeoff has one foot up

@@ -68,6 +68,7 @@ class RunSeries:
     t_est: np.ndarray | None
     command: np.ndarray | None  # (k, 3): t, v_x, v_y of /cmd_jump
     launches: np.ndarray | None = None  # [s] where the supervisor's phase turned to "launch" (:func:`launch_starts`)
+    chained_launches: np.ndarray | None = None  # [s] chained jumps' launches, straight from flight
     plan_targets: np.ndarray | None = None  # (p, 2): t_start [s], takeoff v_x [m/s] of each /planner/reference
 
 
@@ -148,6 +149,7 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
     tilt = np.degrees(np.arccos(np.clip(np.cos(rpy[:, 0]) * np.cos(rpy[:, 1]), -1.0, 1.0)))
     return RunSeries(
         launches=launch_starts(bag, counts),
+        chained_launches=launch_starts(bag, counts, chained=True),
         plan_targets=plan_targets(bag) if counts.get("/planner/reference") else None,
         t=t,
         p_W_com=com,
@@ -175,9 +177,10 @@ def plan_targets(bag: Path) -> np.ndarray:
     return np.array(rows).reshape(-1, 2)
 
 
-def launch_starts(bag: Path, counts: dict[str, int] | None = None) -> np.ndarray | None:
+def launch_starts(bag: Path, counts: dict[str, int] | None = None, chained: bool = False) -> np.ndarray | None:
     """Sim-time stamps [s] at which the jump supervisor's phase turns to "launch" from standing
-    (not a chained jump's, straight from flight); None if the bag has no phases.
+    (``chained``: instead the chained jumps' launches, straight from flight); None if the bag
+    has no phases.
 
     From /supervisor/phase where the bag has it (the node graph's ``supervisor_node``: one
     message per control tick, ``stamp_ns`` the state tick it answers), else from /diagnostics
@@ -205,7 +208,7 @@ def launch_starts(bag: Path, counts: dict[str, int] | None = None) -> np.ndarray
     for t_stamp, phase in ticks:
         # A launch straight from flight is a chained jump's, whose launch is the landing of the
         # jump before: that jump's window runs on to the next takeoff, so it is left out.
-        if phase == "launch" and previous not in ("launch", "flight"):
+        if phase == "launch" and previous != "launch" and (previous == "flight") == chained:
             starts.append(t_stamp)
         previous = phase
     return np.array(starts)
@@ -224,6 +227,7 @@ def detect_jumps(s: RunSeries) -> list[JumpSummary]:
     flights = [(a, b) for a, b in zip(starts, ends, strict=True) if s.t[min(b, len(s.t) - 1)] - s.t[a] >= MIN_FLIGHT]
     fallen = (s.tilt_deg > FALL_TILT) | (s.base_height < FALL_HEIGHT)
     jumps = []
+    chained = s.chained_launches if s.chained_launches is not None else np.zeros(0)
     for j, (a, b) in enumerate(flights):
         before = s.t >= s.t[a] - 1.0
         launch = np.flatnonzero(before & (s.t <= s.t[a]))
@@ -235,10 +239,24 @@ def detect_jumps(s: RunSeries) -> list[JumpSummary]:
             nxt = s.launches[(s.launches > touchdown) & (s.launches < t_next)]
             if nxt.size:
                 until = max(int(np.searchsorted(s.t, nxt[0])), b + 1)
+        # A chained jump's cycle runs from the touchdown it started at to the next one's (the
+        # loop's JumpRecord.distance); a jump whose landing is a chained launch has both feet
+        # down at some tick of that stance, not necessarily at the tick before the next takeoff.
+        start = launch[0] if launch.size else a
+        end, feet_down = until, bool(s.contact[until - 1].all())
+        if chained.size:
+            before_takeoff = chained[(chained <= s.t[a]) & (chained > s.t[a] - 1.0)]
+            if before_takeoff.size:
+                start = int(np.searchsorted(s.t, before_takeoff[-1]))
+            if touchdown is not None:
+                after = chained[(chained >= touchdown) & (chained < (s.t[until] if until < len(s.t) else np.inf))]
+                if after.size:
+                    end = int(np.searchsorted(s.t, after[0]))
+                    feet_down = bool(s.contact[b:until].all(axis=1).any())
         window = slice(a, until)
         peak_tilt = float(s.tilt_deg[window].max())
         no_fall = touchdown is not None and not fallen[window].any()
-        landed = outcome_landed(no_fall, peak_tilt, bool(s.contact[until - 1].all()))
+        landed = outcome_landed(no_fall, peak_tilt, feet_down)
         jumps.append(
             JumpSummary(
                 index=j,
@@ -247,7 +265,7 @@ def detect_jumps(s: RunSeries) -> list[JumpSummary]:
                 flight_time=None if touchdown is None else touchdown - float(s.t[a]),
                 com_rise=float(s.p_W_com[a:b, 2].max() - z_before),
                 foot_clearance=float(s.sole_height[a:b].min(axis=1).max()),
-                distance=float(s.p_W_com[until - 1, 0] - s.p_W_com[launch[0] if launch.size else a, 0]),
+                distance=float(s.p_W_com[end - 1, 0] - s.p_W_com[start, 0]),
                 peak_tilt_deg=peak_tilt,
                 landed=landed,
             )
