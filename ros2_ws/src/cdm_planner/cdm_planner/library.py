@@ -325,19 +325,17 @@ def _solve_chained(planner, spec, specs, solved: dict, directory: Path, kept: di
     names = [s.name for s in specs]
     if spec.start_from not in names or names.index(spec.start_from) > names.index(spec.name):
         raise LibraryError(f"{spec.name} starts from {spec.start_from}, which must be a library entry listed before it")
-    if spec.start_from in solved:
-        before = solved[spec.start_from]
-    else:
-        row = kept[spec.start_from]
-        before = load_trajectory(directory / row["file"], JumpSpec(**row["spec"]))
+
+    def entry(name: str) -> Trajectory:
+        if name in solved:
+            return solved[name]
+        return load_trajectory(directory / kept[name]["file"], JumpSpec(**kept[name]["spec"]))
+
+    before = entry(spec.start_from)
     standing = [
         s for s in specs if s.start_from is None and s.apex_rise is None and (s.name in solved or s.name in kept)
     ]
-    template_spec = min(standing, key=lambda s: abs(s.takeoff_velocity_x - spec.takeoff_velocity_x))
-    if template_spec.name in solved:
-        template = solved[template_spec.name]
-    else:
-        template = load_trajectory(directory / kept[template_spec.name]["file"], template_spec)
+    template = entry(min(standing, key=lambda s: abs(s.takeoff_velocity_x - spec.takeoff_velocity_x)).name)
     start = touchdown_state(before)
     guess = chained_guess(template, spec, start, before.rho[before.spec.touchdown_knot])
     return planner.solve(spec, initial_guess=guess, start=start, cold=True)

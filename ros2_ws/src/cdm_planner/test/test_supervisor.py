@@ -107,12 +107,16 @@ def test_jumps_queue_in_order_and_ids_are_unique(plan):
         supervisor.add("in_place", plan, 1.0, jump_id=0)
 
 
-def test_a_chained_jump_starts_at_the_measured_touchdown_of_the_jump_before_it(plan):
+def chained(plan):
+    """``plan`` as a chained jump (its spec starts from in_place's touchdown)."""
     import dataclasses
 
-    chained_plan = dataclasses.replace(
-        plan, spec=dataclasses.replace(plan.spec, name="chained", apex_rise=None, start_from="in_place")
-    )
+    spec = dataclasses.replace(plan.spec, name="chained", apex_rise=None, start_from="in_place")
+    return dataclasses.replace(plan, spec=spec)
+
+
+def test_a_chained_jump_starts_at_the_measured_touchdown_of_the_jump_before_it(plan):
+    chained_plan = chained(plan)
     takeoff, touchdown = timeline(plan, 0.5)
     measured_touchdown = on_grid(touchdown + 0.03)  # late
     second_takeoff = on_grid(measured_touchdown + 0.006 + plan.t[plan.spec.takeoff_knot])
@@ -139,11 +143,7 @@ def test_a_chained_jump_starts_at_the_measured_touchdown_of_the_jump_before_it(p
 
 
 def test_a_chained_jump_needs_a_jump_before_it_and_never_starts_from_standing(plan):
-    import dataclasses
-
-    chained_plan = dataclasses.replace(
-        plan, spec=dataclasses.replace(plan.spec, name="chained", apex_rise=None, start_from="in_place")
-    )
+    chained_plan = chained(plan)
     with pytest.raises(ValueError, match="no jump before it"):
         JumpSupervisor().add("chained", chained_plan, 1.0)
     supervisor = JumpSupervisor([("in_place", plan, 0.5)])

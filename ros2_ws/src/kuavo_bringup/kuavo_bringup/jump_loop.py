@@ -116,11 +116,6 @@ def placement(trajectory: Trajectory, q: np.ndarray) -> tuple[np.ndarray, float]
     return q[0:3] - np.r_[trajectory.q[0, 0:2], 0.0], yaw
 
 
-def place_jump(kuavo: KuavoModel, trajectory: Trajectory, q: np.ndarray) -> Trajectory:
-    """The library jump started where the robot stands (x, y of the base; heading of the torso)."""
-    return place_in_world(trajectory, *placement(trajectory, q))
-
-
 def queue_jumps(library: TrajectoryLibrary, names: tuple[str, ...], q: np.ndarray, t_first: float, rest: float):
     """The scenario's jumps as (name, placed plan, t_start), and the time after the last one's rest.
 

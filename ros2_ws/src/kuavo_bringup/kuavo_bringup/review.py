@@ -147,9 +147,10 @@ def load_series(bag: Path, kuavo: KuavoModel) -> RunSeries:
             [[np.interp(t, t_log, t_sim), m.linear.x, m.linear.y] for t, m in bag_io.timed_messages(bag, "/cmd_jump")]
         )
     tilt = np.degrees(np.arccos(np.clip(np.cos(rpy[:, 0]) * np.cos(rpy[:, 1]), -1.0, 1.0)))
+    launches, chained_launches = launches_by_kind(bag, counts)
     return RunSeries(
-        launches=launch_starts(bag, counts),
-        chained_launches=launch_starts(bag, counts, chained=True),
+        launches=launches,
+        chained_launches=chained_launches,
         plan_targets=plan_targets(bag) if counts.get("/planner/reference") else None,
         t=t,
         p_W_com=com,
@@ -180,7 +181,14 @@ def plan_targets(bag: Path) -> np.ndarray:
 def launch_starts(bag: Path, counts: dict[str, int] | None = None, chained: bool = False) -> np.ndarray | None:
     """Sim-time stamps [s] at which the jump supervisor's phase turns to "launch" from standing
     (``chained``: instead the chained jumps' launches, straight from flight); None if the bag
-    has no phases.
+    has no phases (:func:`launches_by_kind`)."""
+    return launches_by_kind(bag, counts)[1 if chained else 0]
+
+
+def launches_by_kind(
+    bag: Path, counts: dict[str, int] | None = None
+) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
+    """(from standing, chained) launch stamps [s] from one pass over the bag's phases.
 
     From /supervisor/phase where the bag has it (the node graph's ``supervisor_node``: one
     message per control tick, ``stamp_ns`` the state tick it answers), else from /diagnostics
@@ -201,17 +209,17 @@ def launch_starts(bag: Path, counts: dict[str, int] | None = None, chained: bool
                 if phase is not None:
                     ticks.append((stamp_ns(array) * 1e-9, phase))
     else:
-        return None
+        return None, None
     if not ticks:
-        return None
-    starts, previous = [], None
+        return None, None
+    standing, chained, previous = [], [], None
     for t_stamp, phase in ticks:
         # A launch straight from flight is a chained jump's, whose launch is the landing of the
-        # jump before: that jump's window runs on to the next takeoff, so it is left out.
-        if phase == "launch" and previous != "launch" and (previous == "flight") == chained:
-            starts.append(t_stamp)
+        # jump before: that jump's window runs on to the next takeoff.
+        if phase == "launch" and previous != "launch":
+            (chained if previous == "flight" else standing).append(t_stamp)
         previous = phase
-    return np.array(starts)
+    return np.array(standing), np.array(chained)
 
 
 def detect_jumps(s: RunSeries) -> list[JumpSummary]:
