@@ -28,7 +28,7 @@ def test_demo_program(tmp_path):
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "STANDING after the push" in result.stdout and "case3: 3/3 jumps landed" in result.stdout
-    for part, n in (("case3-graph", 3), ("case2-graph", 2), ("case1-graph", 1)):
+    for part, n in (("case3-graph", 3), ("case2-graph", 3), ("case1-graph", 1)):
         assert f"{part}: {n}/{n} jumps landed, LANDED" in result.stdout, result.stdout
     (run,) = tmp_path.glob("*-demo")
     assert {"summary.json", "drop.png"} <= {p.name for p in (run / "drop").iterdir()}
@@ -43,13 +43,14 @@ def test_demo_program(tmp_path):
     assert all(r["ok"] for r in rows.values()), [name for name, r in rows.items() if not r["ok"]]
     jumps = rows["case3"]["review"]["jumps"]
     assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.07 for j in jumps), jumps
-    # the shortened Case 2 goes forward at each command: 0.5 then 1.0 m/s, both about 0.1 m/s short
-    # at takeoff in-process (seed 0)
+    # the shortened Case 2 goes forward at each command, continuously: 0.5, 0.5 then 1.0 m/s, each
+    # later jump chained to the landing before it, 0.07-0.16 m/s short at takeoff in-process
     forward = rows["case2-graph"]["review"]
     distances = [j["distance"] for j in forward["jumps"]]
-    # plans 0.246 / 0.495 m, in-process 0.22–0.24 / 0.45–0.46 m; each jump's window ends where the
-    # next launch starts (scored over the next launch, the first was 0.318 m)
-    assert len(distances) == 2 and 0.15 < distances[0] < 0.28 and 0.35 < distances[1] < 0.55, forward["jumps"]
+    # a chained jump's predecessor is scored touchdown to touchdown: plans 0.195 / 0.238 m, then
+    # 0.477 m to the end (tests/test_graph_chain.py: 0.183 / 0.210 / 0.515 m, seed 0)
+    assert len(distances) == 3, forward["jumps"]
+    assert 0.15 < distances[0] < 0.25 and 0.15 < distances[1] < 0.28 and 0.38 < distances[2] < 0.6, forward["jumps"]
     assert all(-0.25 < e < 0.05 for e in forward["takeoff_velocity_error_mps"]), forward["takeoff_velocity_error_mps"]
     assert "ALL OK" in result.stdout and str(run) in result.stdout
 

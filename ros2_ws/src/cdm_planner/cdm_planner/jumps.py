@@ -31,9 +31,11 @@ class JumpSpec:
             are mirrored).
             The problem is symmetric, but with the tilt bound active IPOPT found asymmetric
             optima (forward_2.0: hips yawed ±0.6 rad, the base rolled 17° and yawed 33°).
-        start_from: a chained jump: knot 0 is the touchdown knot of this library entry (its
-            state, moving), not standing still at q*; ``launch_duration`` is then the stance
-            from that touchdown to this jump's takeoff. The supervisor starts it at the
+        start_from: a chained jump: knot 0 is the touchdown knot of the jump of this name
+            (its state, moving), not standing still at q*; ``launch_duration`` is then the
+            stance from that touchdown to this jump's takeoff. In the library it names an
+            entry listed before this one; at run time the plan executing when the command
+            came (a run of jumps at one speed: the same name). The supervisor starts it at the
             measured touchdown of the jump before it. None: from standing.
     """
 
@@ -49,8 +51,8 @@ class JumpSpec:
     start_from: str | None = None
 
     def __post_init__(self) -> None:
-        if self.start_from is not None and (not self.start_from or self.start_from == self.name):
-            raise ValueError(f"jump {self.name}: start_from must name another library entry, got {self.start_from!r}")
+        if self.start_from is not None and not self.start_from:
+            raise ValueError(f"jump {self.name}: start_from must name the jump it starts from, got {self.start_from!r}")
         if self.start_from is not None and self.apex_rise is not None:
             raise ValueError(f"jump {self.name}: an apex target is measured from standing; a chained jump has none")
         values = [self.takeoff_velocity_x, self.launch_duration, self.flight_duration, self.horizon, self.dt]

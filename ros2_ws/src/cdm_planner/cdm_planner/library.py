@@ -242,6 +242,12 @@ def generate(
     """
     directory = Path(directory or source_library_dir())
     planner = planner or KinodynamicPlanner()
+    names = [s.name for s in specs]
+    for spec in specs:  # checked before any solve
+        if spec.start_from is not None and spec.start_from not in names[: names.index(spec.name)]:
+            raise LibraryError(
+                f"{spec.name} starts from {spec.start_from}, which must be a library entry listed before it"
+            )
     kept: dict[str, dict] = {}
     if only is not None:
         unknown = sorted(set(only) - {spec.name for spec in specs})
@@ -319,12 +325,9 @@ def generate(
 
 
 def _solve_chained(planner, spec, specs, solved: dict, directory: Path, kept: dict) -> Trajectory:
-    """A chained jump's cold solve from the touchdown of the entry it starts from (solved before it
-    in ``specs``, or kept in ``directory``), seeded with the nearest jump from standing
+    """A chained jump's cold solve from the touchdown of the entry it starts from (listed and
+    solved before it in ``specs``, or kept in ``directory``), seeded with the nearest jump from standing
     (:func:`~cdm_planner.kinodynamic.chained_guess`)."""
-    names = [s.name for s in specs]
-    if spec.start_from not in names or names.index(spec.start_from) > names.index(spec.name):
-        raise LibraryError(f"{spec.name} starts from {spec.start_from}, which must be a library entry listed before it")
 
     def entry(name: str) -> Trajectory:
         if name in solved:

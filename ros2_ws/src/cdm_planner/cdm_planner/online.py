@@ -19,8 +19,15 @@ import math
 import numpy as np
 
 from cdm_planner.jumps import JumpSpec
-from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajectory, quat_mul_xyzw
-from cdm_planner.library import TrajectoryLibrary
+from cdm_planner.kinodynamic import (
+    KinodynamicPlanner,
+    PlanningFailed,
+    Trajectory,
+    chained_guess,
+    quat_mul_xyzw,
+    touchdown_state,
+)
+from cdm_planner.library import LibraryEntry, TrajectoryLibrary
 
 MAX_FORWARD_VELOCITY = 2.0  # [m/s] fastest library entry (Case 2)
 
@@ -127,6 +134,68 @@ class OnlinePlanner:
             trajectory.stats["fallback"] = f"cold start after: {warm_failure}"
         trajectory.stats["library_entry"] = entry.spec.name
         return trajectory
+
+    def plan_chained(self, velocity_x: float, before: Trajectory, velocity_y: float = 0.0) -> Trajectory:
+        """Solve the commanded jump from the touchdown of ``before`` (a plan in its own jump
+        frame, e.g. the one executing): a chained jump (:attr:`JumpSpec.start_from` =
+        ``before``'s name) that bounces from that landing into its launch.
+
+        Its schedule is the library's chained entry nearest in takeoff velocity (ties: the one
+        whose start moves most like ``before``'s touchdown); that entry, moved onto
+        ``before``'s touchdown feet (:func:`~cdm_planner.kinodynamic.chained_guess`), seeds a
+        cold IPOPT solve from ``before``'s touchdown state, and if that fails the nearest jump
+        from standing does, as the library's own chained solves are seeded. The result is in
+        ``before``'s frame: place it where ``before`` was placed.
+
+        Raises:
+            CommandRejected: the command is outside the supported range, is in place (an
+                apex target is measured from standing), ``before`` has no flight, or the
+                library has no chained entry.
+            cdm_planner.kinodynamic.PlanningFailed: neither seed converged.
+        """
+        validate_command(velocity_x, velocity_y, self.max_velocity)
+        if velocity_x == 0.0:
+            raise CommandRejected("an in-place jump starts from standing; it cannot follow a landing")
+        if before.stance.all():
+            raise CommandRejected(f"{before.spec.name} has no flight, so no touchdown to start from")
+        start = touchdown_state(before)
+        feet = before.rho[before.spec.touchdown_knot]
+        entry = self._chained_entry(velocity_x, float(before.rd[before.spec.touchdown_knot, 0]))
+        spec = dataclasses.replace(
+            entry.spec, name=f"chained_{velocity_x:.3f}", takeoff_velocity_x=velocity_x, start_from=before.spec.name
+        )
+        standing = self.library.nearest(dataclasses.replace(spec, start_from=None))
+        failures = []
+        for seed in (entry, standing):
+            guess = chained_guess(self.library.trajectory(seed.spec.name), spec, start, feet)
+            try:
+                trajectory = self.planner.solve(spec, initial_guess=guess, start=start, cold=True)
+            except PlanningFailed as exc:
+                failures.append(f"seeded with {seed.spec.name}: {exc}")
+                continue
+            trajectory.stats["library_entry"] = seed.spec.name
+            if failures:
+                trajectory.stats["fallback"] = failures[0]
+            return trajectory
+        raise PlanningFailed("; ".join(failures))
+
+    def _chained_entry(self, velocity_x: float, start_com_velocity_x: float) -> LibraryEntry:
+        chained = [e for e in self.library.entries if e.spec.start_from is not None]
+        if not chained:
+            raise CommandRejected(
+                f"the library has no chained jumps to follow a landing with; it has {self.library.names}"
+            )
+
+        def start_speed(entry: LibraryEntry) -> float:  # the CoM's forward velocity at knot 0
+            return float(self.library.trajectory(entry.spec.name).rd[0, 0])
+
+        return min(
+            chained,
+            key=lambda e: (
+                round(abs(e.spec.takeoff_velocity_x - velocity_x), 9),
+                abs(start_speed(e) - start_com_velocity_x),
+            ),
+        )
 
     def warm_up(self) -> None:
         """Create the IPOPT solvers of both schedules (CasADi's expansion, ~10 s each) before commands arrive."""

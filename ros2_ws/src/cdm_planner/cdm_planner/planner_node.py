@@ -18,6 +18,13 @@ Commands while busy (documented policy):
   queued: it is solved at once and published with ``t_start`` = the end of the current
   jump, starting from that plan's final pose; further commands are refused until the
   queued jump has started.
+* with ``chain_jumps`` (continuous jumping), a forward command solved before the executing
+  plan's (planned) touchdown is a chained jump instead (:meth:`OnlinePlanner.plan_chained`):
+  it starts from that plan's touchdown state, placed where that plan was, with ``t_start``
+  = that touchdown; the supervisor starts it at the measured touchdown and drops it if it
+  arrives after. An in-place command, one solved after the touchdown, or a chained solve
+  that fails is queued from standing as above (logged; ``chain_fallbacks`` and the last
+  ``chain_fallback`` reason in /diagnostics).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +46,7 @@ from std_msgs.msg import Float64MultiArray
 
 from cdm_planner import reference_codec
 from cdm_planner.joint_torques import inverse_dynamics_torques
-from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed
+from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajectory
 from cdm_planner.library import LibraryError, TrajectoryLibrary
 from cdm_planner.online import CommandRejected, OnlinePlanner, place_in_world
 from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
@@ -46,6 +54,32 @@ from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, dia
 
 def _yaw(x: float, y: float, z: float, w: float) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+@dataclass(frozen=True)
+class _Published:
+    """The last plan published: its jump-frame solution and placement, for what follows it."""
+
+    jump_id: int
+    t_start: float  # [s] sim time
+    trajectory: Trajectory  # in its jump frame
+    p_W_start: np.ndarray  # place_in_world's ground point and heading
+    yaw: float
+
+    @property
+    def end(self) -> float:
+        return self.t_start + float(self.trajectory.t[-1])
+
+    @property
+    def touchdown(self) -> float:
+        """Planned touchdown [s] (inf: no flight)."""
+        if self.trajectory.stance.all():
+            return math.inf
+        return self.t_start + float(self.trajectory.t[self.trajectory.spec.touchdown_knot])
+
+    def end_pose(self) -> tuple[np.ndarray, float]:
+        placed_end = place_in_world(self.trajectory, self.p_W_start, self.yaw).q[-1]
+        return placed_end[0:3], _yaw(*placed_end[3:7])
 
 
 class PlannerNode(Node):
@@ -57,6 +91,7 @@ class PlannerNode(Node):
         library_dir = str(self.declare_parameter("library_dir", "", ro).value)
         warm_up = bool(self.declare_parameter("warm_up", True, ro).value)
         period = 1.0 / float(self.declare_parameter("diagnostics_rate_hz", 10.0, ro).value)
+        self.chain_jumps = bool(self.declare_parameter("chain_jumps", False, ro).value)
         if not 0.0 <= self.start_delay <= 5.0:
             raise ValueError(f"start_delay must be in [0, 5] s, got {self.start_delay}")
 
@@ -68,10 +103,10 @@ class PlannerNode(Node):
         self.pending: tuple[float, float] | None = None  # (v_x, v_y) waiting for the worker
         self.odom: tuple[float, np.ndarray, float] | None = None  # (stamp [s], p_W_base, yaw)
         self.state = "warming up" if warm_up else "idle"
-        self.current: tuple[int, float, float, np.ndarray, float] | None = None  # id, start, end, p_W end, yaw end
+        self.current: _Published | None = None
         self.queued_start: float | None = None
         self.jump_id = 0
-        self.counts = {"commands": 0, "rejected": 0, "superseded": 0, "failed": 0, "published": 0}
+        self.counts = {"commands": 0, "rejected": 0, "superseded": 0, "failed": 0, "published": 0, "chain_fallbacks": 0}
         self.last: dict[str, object] = {}
         self.stopping = False
 
@@ -83,7 +118,10 @@ class PlannerNode(Node):
         self.create_timer(period, self._publish_diagnostics)
         self.worker = threading.Thread(target=self._work, args=(warm_up,), name="planner", daemon=True)
         self.worker.start()
-        self.get_logger().info(f"library {library.directory}: {', '.join(library.names)}")
+        self.get_logger().info(
+            f"library {library.directory}: {', '.join(library.names)}"
+            + ("; commands during a jump chain to its touchdown" if self.chain_jumps else "")
+        )
 
     # -- inputs ------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
@@ -145,33 +183,71 @@ class PlannerNode(Node):
 
     def _solve_and_publish(self, vx: float, vy: float) -> None:
         started = time.perf_counter()
+        with self.lock:
+            before = self.current if self._chains(vx) else None
+        trajectory = None if before is None else self._solve_chained(vx, vy, before)
+        if trajectory is None:
+            before = None
+            try:
+                trajectory = self.online.plan(vx, vy)
+            except (PlanningFailed, CommandRejected) as exc:
+                with self.lock:
+                    self.counts["failed"] += 1
+                    self.last["failure"] = str(exc)
+                    self.state = "idle"
+                self.get_logger().error(f"no plan for v_x={vx} m/s, nothing published: {exc}")
+                return
+        self._publish(trajectory, before, time.perf_counter() - started)
+
+    def _chains(self, vx: float) -> bool:
+        """Whether a command solved now follows the executing jump's landing (lock held)."""
+        return (
+            self.chain_jumps
+            and vx > 0.0
+            and self.current is not None
+            and self.odom is not None
+            and self.odom[0] < self.current.touchdown
+        )
+
+    def _solve_chained(self, vx: float, vy: float, before: _Published) -> Trajectory | None:
+        """The jump chained to ``before``'s touchdown, or None (logged) to queue it from standing."""
         try:
-            trajectory = self.online.plan(vx, vy)
+            trajectory = self.online.plan_chained(vx, before.trajectory, vy)
         except (PlanningFailed, CommandRejected) as exc:
+            reason = f"no chained jump after jump {before.jump_id}: {exc}"
+        else:
             with self.lock:
-                self.counts["failed"] += 1
-                self.last["failure"] = str(exc)
-                self.state = "idle"
-            self.get_logger().error(f"no plan for v_x={vx} m/s, nothing published: {exc}")
-            return
-        wall = time.perf_counter() - started
+                if self.odom[0] < before.touchdown:
+                    return trajectory
+            # the solve outlasted the flight: the supervisor would drop it
+            reason = f"the chained solve ended after jump {before.jump_id}'s touchdown (t={before.touchdown:.2f} s)"
+        with self.lock:
+            self.counts["chain_fallbacks"] += 1
+            self.last["chain_fallback"] = reason
+        self.get_logger().warn(f"{reason}; queued from standing instead")
+        return None
+
+    def _publish(self, trajectory: Trajectory, before: _Published | None, wall: float) -> None:
+        """Place and publish a solved jump: chained after ``before``, or from standing (queued
+        behind the executing jump, or ``start_delay`` from now)."""
         torques = inverse_dynamics_torques(
             self.online.planner.kuavo, trajectory.q, trajectory.v, trajectory.f, trajectory.spec.dt
         )
         with self.lock:
             now, p_W_base, yaw = self.odom
             t_start = now + self.start_delay
-            if self.current is not None and now < self.current[2]:  # queue behind the executing jump
-                _, _, end, p_W_end, yaw_end = self.current
-                t_start, p_W_base, yaw = end, p_W_end, yaw_end
-                self.queued_start = end
+            if before is not None:  # starts at the touchdown of the jump before, in its frame
+                t_start, p_W_base, yaw = before.touchdown, before.p_W_start, before.yaw
+                self.queued_start = t_start
+            elif self.current is not None and now < self.current.end:  # queue behind the executing jump
+                t_start = self.current.end
+                p_W_base, yaw = self.current.end_pose()
+                self.queued_start = t_start
             placed = place_in_world(trajectory, p_W_base, yaw)
             self.jump_id += 1
             msg = reference_codec.trajectory_to_msg(placed, t_start, self.jump_id)
             path = reference_codec.trajectory_to_path(placed, t_start)
-            end_pose = placed.q[-1, 0:3]
-            qx, qy, qz, qw = placed.q[-1, 3:7]
-            self.current = (self.jump_id, t_start, t_start + placed.t[-1], end_pose, _yaw(qx, qy, qz, qw))
+            self.current = _Published(self.jump_id, t_start, trajectory, np.asarray(p_W_base, dtype=float), yaw)
             self.counts["published"] += 1
             self.last.pop("failure", None)
             self.last.update(
@@ -185,9 +261,10 @@ class PlannerNode(Node):
             self.state = "idle"
         self.reference_pub.publish(msg)
         self.path_pub.publish(path)
+        after = f", chained to jump {before.jump_id}'s touchdown" if before is not None else ""
         self.get_logger().info(
             f"jump {self.jump_id} ({placed.spec.name}) from {trajectory.stats.get('library_entry')}: "
-            f"{trajectory.stats['iterations']} iterations, {wall:.2f} s; starts at t={t_start:.2f} s"
+            f"{trajectory.stats['iterations']} iterations, {wall:.2f} s; starts at t={t_start:.2f} s{after}"
         )
 
     # -- diagnostics -------------------------------------------------------------------
@@ -195,11 +272,11 @@ class PlannerNode(Node):
         with self.lock:
             state = self.state
             if state == "idle" and self.current is not None and self.odom is not None:
-                now = self.odom[0]
-                if self.current[1] <= now < self.current[2]:
-                    state = f"executing jump {self.current[0]}"
-                elif now < self.current[1]:
-                    state = f"jump {self.current[0]} starts at t={self.current[1]:.2f} s"
+                now, current = self.odom[0], self.current
+                if current.t_start <= now < current.end:
+                    state = f"executing jump {current.jump_id}"
+                elif now < current.t_start:
+                    state = f"jump {current.jump_id} starts at t={current.t_start:.2f} s"
                 if self.queued_start is not None and now >= self.queued_start:
                     self.queued_start = None
             values = {"state": state, **self.counts, **self.last}

@@ -5,4 +5,5 @@ planner_node:
     max_velocity: 2.0         # [m/s] largest forward takeoff velocity accepted on /cmd_jump
     library_dir: ""           # "" = the installed share/cdm_planner/library
     warm_up: true             # create both IPOPT solvers at start-up (about 20-30 s)
+    chain_jumps: false        # a forward command during a jump bounces from its landing (continuous jumping)
     diagnostics_rate_hz: 10.0 # [Hz]

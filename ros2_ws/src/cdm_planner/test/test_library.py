@@ -157,6 +157,22 @@ def test_a_jump_spec_refuses_a_bad_tilt_bound():
             JumpSpec("bad", max_tilt_deg=bad)
 
 
+def test_a_library_entry_starts_from_an_entry_listed_before_it(tmp_path):
+    """At run time a chained plan may start from a plan of its own name (a run at one speed);
+    in the library its start must be another entry, solved first. Refused before any solve."""
+    from cdm_planner.jumps import FORWARD, JumpSpec
+    from cdm_planner.library import generate
+
+    own = JumpSpec("bounce", takeoff_velocity_x=1.0, launch_duration=0.3, start_from="bounce")
+    early = JumpSpec("early", takeoff_velocity_x=1.0, launch_duration=0.3, start_from=FORWARD[0].name)
+    for specs, name in (((FORWARD[0], own), "bounce"), ((early, FORWARD[0]), "early")):
+        with pytest.raises(
+            LibraryError, match=f"{name} starts from .*, which must be a library entry listed before it"
+        ):
+            generate(specs, tmp_path, plots=False, log=lambda *_: pytest.fail("solved before refusing"))
+    assert not any(tmp_path.iterdir())
+
+
 def test_index_records_what_the_arrays_show(library, kuavo):
     for entry in library.entries:
         stored = entry.torque_peak_ratio

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from cdm_planner.kinodynamic import PlannerConfig, PlanningFailed
+from cdm_planner.kinodynamic import PlannerConfig, PlanningFailed, touchdown_state
 from cdm_planner.library import TrajectoryLibrary, source_library_dir
 from cdm_planner.online import CommandRejected, OnlinePlanner, place_in_world, validate_command
 from cdm_planner.verification import verify
@@ -99,3 +99,91 @@ def test_place_in_world_is_a_rigid_motion(online, kuavo=None):
     heading = placed.r[-1, :2] - placed.r[0, :2]
     assert math.atan2(heading[1], heading[0]) == pytest.approx(yaw, abs=1e-6)
     np.testing.assert_allclose(np.linalg.norm(placed.f, axis=2), np.linalg.norm(tr.f, axis=2), atol=1e-9)
+
+
+# -- chained jumps: a command during a jump bounces from its landing ----------------------------
+
+
+@pytest.mark.slow
+def test_a_chained_command_from_a_library_touchdown_is_the_library_entry(online):
+    """From forward_0.5's touchdown at 0.5 m/s, the re-solve is chained_0.5 (solved from the
+    same start), with knot 0 the touchdown state and the chained schedule."""
+    before = online.library.trajectory("forward_0.5")
+    tr = online.plan_chained(0.5, before)
+    entry = online.library.trajectory("chained_0.5")
+    assert tr.spec.start_from == "forward_0.5" and tr.stats["library_entry"] == "chained_0.5"
+    assert "fallback" not in tr.stats
+    assert (tr.spec.launch_duration, tr.spec.flight_duration) == (
+        entry.spec.launch_duration,
+        entry.spec.flight_duration,
+    )
+    q0, v0 = touchdown_state(before)
+    np.testing.assert_allclose(tr.q[0], q0, atol=1e-9)
+    np.testing.assert_allclose(tr.v[0], v0, atol=1e-9)
+    print(f"\nmax |Δq| against chained_0.5: {np.abs(tr.q - entry.q).max():.2e}, {tr.stats['iterations']} iterations")
+    np.testing.assert_allclose(tr.q, entry.q, atol=1e-4)
+    np.testing.assert_allclose(tr.rd, entry.rd, atol=1e-4)
+
+
+@pytest.mark.slow
+def test_a_run_of_chained_jumps_re_solves_from_each_touchdown(online):
+    """1.0 m/s after a re-solved 0.75 m/s jump, then 1.0 m/s again after that one: each starts
+    at the touchdown of the plan before it and meets the takeoff target and Eq. (7)'s constraints."""
+    first = online.plan_chained(1.0, online.plan(0.75))
+    second = online.plan_chained(1.0, first)
+    assert first.spec.start_from == "forward_0.750"
+    assert second.spec.name == second.spec.start_from == "chained_1.000"
+    for before, tr in ((None, first), (first, second)):
+        if before is not None:
+            q0, v0 = touchdown_state(before)
+            np.testing.assert_allclose(tr.q[0], q0, atol=1e-9)
+            np.testing.assert_allclose(tr.v[0], v0, atol=1e-9)
+        v = verify(tr, online.planner.kuavo, PlannerConfig())
+        print(f"\n{tr.spec.name} after {tr.spec.start_from}: {tr.stats['iterations']} iterations")
+        assert v.takeoff_velocity_error <= 0.02
+        assert max(v.linear_dynamics, v.angular_dynamics, v.configuration, v.momentum, v.com, v.contact_points) <= 1e-6
+
+
+def test_the_chained_schedule_follows_the_landing_it_starts_from(online):
+    """Among chained entries of one speed, the one whose start moves like the landing."""
+    lib = online.library
+    after_2 = lib.trajectory("chained_2.0")
+    after_15 = lib.trajectory("forward_1.5")
+    assert online._chained_entry(1.5, after_2.rd[after_2.spec.touchdown_knot, 0]).spec.name == "chained_1.5_after_2.0"
+    assert online._chained_entry(1.5, after_15.rd[after_15.spec.touchdown_knot, 0]).spec.name == "chained_1.5"
+    assert online._chained_entry(1.2, 0.0).spec.name == "chained_1.0"
+
+
+def test_commands_that_cannot_follow_a_landing_are_rejected(online):
+    before = online.library.trajectory("forward_1.0")
+    with pytest.raises(CommandRejected, match="in-place jump starts from standing"):
+        online.plan_chained(0.0, before)
+    with pytest.raises(CommandRejected, match="outside the supported range"):
+        online.plan_chained(2.5, before)
+    standing = dataclasses.replace(before, stance=np.ones_like(before.stance))
+    with pytest.raises(CommandRejected, match="no flight"):
+        online.plan_chained(1.0, standing)
+
+
+class SeedFails:
+    """A planner stand-in for chained solves: the first seed (or every seed) fails."""
+
+    def __init__(self, trajectory, fail_first=True, fail_all=False):
+        self.trajectory, self.fail_first, self.fail_all, self.calls = trajectory, fail_first, fail_all, 0
+
+    def solve(self, spec, initial_guess=None, start=None, cold=False):
+        assert cold and initial_guess is not None and start is not None
+        self.calls += 1
+        if self.fail_all or (self.fail_first and self.calls == 1):
+            raise PlanningFailed(f"{spec.name}: IPOPT Maximum_Iterations_Exceeded after 3000 iterations")
+        return dataclasses.replace(self.trajectory, spec=spec, stats={"status": "Solve_Succeeded"})
+
+
+def test_a_failed_chained_seed_falls_back_to_the_jump_from_standing(online):
+    before = online.library.trajectory("forward_1.0")
+    stand_in = SeedFails(online.library.trajectory("chained_1.0"))
+    tr = OnlinePlanner(online.library, stand_in).plan_chained(1.0, before)
+    assert stand_in.calls == 2 and tr.stats["library_entry"] == "forward_1.0"
+    assert "seeded with chained_1.0" in tr.stats["fallback"]
+    with pytest.raises(PlanningFailed, match=r"seeded with chained_1.0: .*; seeded with forward_1.0: "):
+        OnlinePlanner(online.library, SeedFails(before, fail_all=True)).plan_chained(1.0, before)

@@ -12,7 +12,8 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
    bag per scenario, each reviewed: ``case3-graph/``, Case 3's three in-place jumps with
    sensor noise on, whose plans are also run in-process (``in-process/bag``) and compared
    tick by tick (``comparison.json``); ``case2-graph/``, Case 2 shortened to the speeds it
-   lands, 0.5 then 1.0 m/s, noise on; ``case1-graph/``, Case 1's in-place jump with the
+   lands and jumped continuously, 0.5, 0.5 then 1.0 m/s, each later jump chained to the
+   landing before it (planner ``chain_jumps``), noise on; ``case1-graph/``, Case 1's in-place jump with the
    20 N·m pitch torque at the apex (``scenarios/case1.yaml``'s disturbance);
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
@@ -179,6 +180,7 @@ class GraphJumps:
         noise: sensor noise on.
         disturbance: the scenario file whose (single) disturbance to apply, or None.
         compare: also run the graph's plans in-process and compare tick by tick.
+        chain: continuous jumping (the planner's ``chain_jumps``).
     """
 
     name: str
@@ -188,14 +190,16 @@ class GraphJumps:
     noise: bool = True
     disturbance: str | None = None
     compare: bool = False
+    chain: bool = False
 
 
 GRAPH_JUMPS = (
     GraphJumps("case3-graph", "Case 3: three in-place jumps, sensor noise on", (0.0, 0.0, 0.0), compare=True),
     GraphJumps(
         "case2-graph",
-        "Case 2, shortened: forward jumps while /cmd_jump steps 0.5 -> 1.0 m/s, sensor noise on",
-        (0.5, 1.0),
+        "Case 2, shortened: continuous forward jumps while /cmd_jump steps 0.5 -> 1.0 m/s, sensor noise on",
+        (0.5, 0.5, 1.0),
+        chain=True,
     ),
     GraphJumps(
         "case1-graph",
@@ -206,8 +210,8 @@ GRAPH_JUMPS = (
         disturbance="case1",
     ),
 )
-"""The jumping node graph's scenarios: Case 3, Case 2 up to the speeds it lands (its 1.5 m/s
-jumps tilt to the 30° bound and its 2.0 m/s jump falls, in-process too), Case 1 from its scenario
+"""The jumping node graph's scenarios: Case 3, Case 2 up to the speeds it lands, continuously
+(`tests/test_graph_chain.py` runs the same; its 2.0 m/s jumps fall in-process too), Case 1 from its scenario
 file (``scenarios/case1.yaml``)."""
 
 
@@ -220,7 +224,9 @@ def graph_scenario(part: GraphJumps):
     if part.disturbance is not None:
         (d,) = load_scenario(part.disturbance).scenario.disturbances
         disturbance = DisturbanceSpec(d.start_time, d.duration, tuple(d.force_W), tuple(d.torque_W))
-    return JumpGraphScenario(velocities=part.velocities, rest=part.rest, noise=part.noise, disturbance=disturbance)
+    return JumpGraphScenario(
+        velocities=part.velocities, chain=part.chain, rest=part.rest, noise=part.noise, disturbance=disturbance
+    )
 
 
 def run_jump_graph_part(part: GraphJumps, out: Path) -> dict:

@@ -65,6 +65,11 @@ def graph_main(argv: list[str]) -> int:
         "velocities [m/s], back to back; --duration, --mode and --controller do not apply",
     )
     parser.add_argument("--noise", action="store_true", help="sensor noise on (jumping graph)")
+    parser.add_argument(
+        "--chain",
+        action="store_true",
+        help="jumping graph: each later forward jump bounces from the landing before it (continuous jumping)",
+    )
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
@@ -82,6 +87,7 @@ def graph_main(argv: list[str]) -> int:
 
         jump_scenario = JumpGraphScenario(
             velocities=tuple(args.jumps),
+            chain=args.chain,
             seed=args.seed,
             noise=args.noise,
             control_rate_hz=args.control_rate,

@@ -292,6 +292,10 @@ class JumpGraphScenario:
     Attributes:
         velocities: the /cmd_jump forward velocities [m/s] (0: in place), one jump each; the
             planner queues each behind the one executing, so they follow back to back.
+        chain: the planner's ``chain_jumps``: each later forward command bounces from the
+            landing before it into its launch (continuous jumping) instead of starting from
+            standing after it. ``duration`` stays that of jumps from standing, so the robot
+            stands for the rest.
         start: the first jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
         rest: standing time after the last plan before the sim stops [s].
         horizon: the plan's duration [s] (the library's jumps: 2.0 s).
@@ -302,6 +306,7 @@ class JumpGraphScenario:
     """
 
     velocities: tuple[float, ...] = (0.0,)
+    chain: bool = False
     start: float = 0.5
     rest: float = 0.8
     horizon: float = 2.0
@@ -339,7 +344,12 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
             },
         ),
         NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node"),
-        NodeSpec("planner_node", "cdm_planner", "planner_node", overrides={"start_delay": s.start, "warm_up": False}),
+        NodeSpec(
+            "planner_node",
+            "cdm_planner",
+            "planner_node",
+            overrides={"start_delay": s.start, "warm_up": False, "chain_jumps": s.chain},
+        ),
         NodeSpec("supervisor_node", "cdm_planner", "supervisor_node"),
         NodeSpec("mpc_node", "cdm_mpc", "mpc_node", overrides={"supervised": True, "inertia_model": s.inertia_model}),
         NodeSpec(

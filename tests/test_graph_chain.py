@@ -1,0 +1,78 @@
+"""Continuous jumping through the node graph: /cmd_jump during a jump chains to its landing.
+
+planner_node with ``chain_jumps``: 0.5 m/s from standing, then 0.5 and 1.0 m/s, each
+commanded while the jump before it executes (lockstep, sensor noise on, seed 0). Asserted:
+the later plans are chained re-solves that start at the planned touchdown of the plan before
+them; the supervisor starts each at the measured touchdown; all three land without a stop
+between them; and the in-process loop given the same plans comes down the same way
+(measured: takeoffs and touchdowns within 12 ms, distances within 6 mm).
+"""
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+from test_graph_wbc import last_diagnostics
+from test_paper_cases import plan_cycle_distance
+
+from kuavo_bringup.graph_compare import plans_from_bag, run_in_process_twin
+from kuavo_bringup.jump_loop import JumpScenario
+from kuavo_bringup.review import launches_by_kind, review
+from kuavo_bringup.ros_scenarios import JumpGraphScenario, run_jump_graph
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+SCENARIO = JumpGraphScenario(velocities=(0.5, 0.5, 1.0), chain=True, noise=True, seed=0)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    return run_jump_graph(SCENARIO, tmp_path_factory.mktemp("chain_graph"))
+
+
+def test_later_commands_are_chained_to_the_touchdown_before(run):
+    assert run.exit_codes == {n: 0 for n in run.exit_codes}, run.output
+    assert not run.sim_summary["fallen"] and run.sim_summary["timeouts"] == 0, run.sim_summary
+    plans = plans_from_bag(run.bag)
+    assert [name for name, _, _ in plans] == ["forward_0.500", "chained_0.500", "chained_1.000"]
+    assert plans[0][1].spec.start_from is None
+    for (name_before, before, t_before), (_, plan, t_start) in itertools.pairwise(plans):
+        assert plan.spec.start_from == name_before
+        assert t_start == pytest.approx(t_before + before.t[before.spec.touchdown_knot], abs=1e-9)
+        # knot 0 is the plan before's touchdown knot, placed in the world the same way
+        k = before.spec.touchdown_knot
+        np.testing.assert_allclose(plan.q[0], before.q[k], atol=1e-9)
+        np.testing.assert_allclose(plan.rho[0], before.rho[k], atol=1e-9)
+    planner = last_diagnostics(run.bag, "planner_node")
+    assert planner["chain_fallbacks"] == "0" and planner["published"] == "3", planner
+
+
+def test_the_supervisor_starts_each_at_the_measured_touchdown(run, tmp_path):
+    (bag,) = review(run.bag, tmp_path, quiet=True).values()
+    jumps = bag["jumps"]
+    print("\n" + json.dumps(jumps))
+    assert len(jumps) == 3 and all(j["landed"] for j in jumps), jumps
+    assert not bag["fallen"] and bag["standing_still_at_end"]
+    standing, chained = launches_by_kind(run.bag)
+    np.testing.assert_allclose(standing, [0.5], atol=0.002)
+    # A chained launch is the touchdown of the jump before it, not a stop and a new start: the
+    # supervisor's touchdown is the first contact held for its debounce (6 ms), the review's the
+    # first tick in contact.
+    delay = np.asarray(chained) - [j["touchdown"] for j in jumps[:2]]
+    assert np.all((delay >= 0.0) & (delay <= 0.006 + 0.002 + 1e-9)), delay
+    plans = [plan for _, plan, _ in plans_from_bag(run.bag)]
+    planned = [plan_cycle_distance(plan, chained_next=n < 2) for n, plan in enumerate(plans)]
+    print(f"planned distances {np.round(planned, 3)}")
+    assert all(j["distance"] > 0.8 * d for j, d in zip(jumps, planned, strict=True)), (jumps, planned)
+
+
+def test_the_in_process_loop_on_the_same_plans_lands_the_same_way(run, tmp_path):
+    result = run_in_process_twin(run.bag, tmp_path / "in_process", JumpScenario(rest=0.8, noise=True, seed=0))
+    print("\n" + json.dumps(result.to_dict()["windows"]))
+    assert result.windows["launch"].com < 1e-10, result.windows["launch"]
+    assert len(result.graph) == len(result.in_process) == 3
+    for g, p in zip(result.graph, result.in_process, strict=True):
+        assert g["landed"] and p["landed"]
+        assert abs(g["takeoff"] - p["takeoff"]) < 0.02 and abs(g["touchdown"] - p["touchdown"]) < 0.02, (g, p)
+        assert abs(g["distance"] - p["distance"]) < 0.01, (g, p)
