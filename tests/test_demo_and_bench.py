@@ -48,7 +48,7 @@ def test_demo_program(tmp_path):
     forward = rows["case2-graph"]["review"]
     distances = [j["distance"] for j in forward["jumps"]]
     # a chained jump's predecessor is scored touchdown to touchdown: plans 0.195 / 0.238 m, then
-    # 0.477 m to the end (tests/test_graph_chain.py: 0.183 / 0.210 / 0.515 m, seed 0)
+    # 0.537 m to the end (tests/test_graph_chain.py: 0.183 / 0.210 / 0.515 m, seed 0)
     assert len(distances) == 3, forward["jumps"]
     assert 0.15 < distances[0] < 0.25 and 0.15 < distances[1] < 0.28 and 0.38 < distances[2] < 0.6, forward["jumps"]
     assert all(-0.25 < e < 0.05 for e in forward["takeoff_velocity_error_mps"]), forward["takeoff_velocity_error_mps"]
