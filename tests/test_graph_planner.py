@@ -2,6 +2,7 @@
 
 import time
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
@@ -71,3 +72,50 @@ def test_planner_node_publishes_a_plan_for_a_valid_command_only():
     assert last["rejected"] == "2" and last["published"] == "1" and last["failed"] == "0", last
     assert "outside the supported range" in "\n".join(graph.output["planner_node"])
     assert "non-finite" in "\n".join(graph.output["planner_node"])
+
+
+def test_with_chain_jumps_a_command_during_a_flight_starts_at_its_touchdown():
+    """chain_jumps: a forward command before the executing plan's touchdown is chained to it
+    (starts at that touchdown, from its state, placed with it); an in-place command cannot
+    follow a landing and is queued from standing after the jump, counted as a fallback."""
+    node = NodeSpec("planner_node", "cdm_planner", "planner_node", overrides={"warm_up": False, "chain_jumps": True})
+    references, diagnostics = [], []
+    with Graph([node], quiet=True) as graph:
+        graph.subscribe(Float64MultiArray, "/planner/reference", references.append, qos=LATCHED_QOS)
+        graph.subscribe(DiagnosticArray, "/diagnostics", diagnostics.append)
+        cmd = graph.publisher(Twist, "/cmd_jump")
+        odom = graph.publisher(Odometry, "/odom")
+        graph.wait_until_up([TopicExpectation("/cmd_jump"), TopicExpectation("/odom")], timeout=60.0)
+
+        def command(vx: float, at: float, n: int) -> None:
+            odom.publish(odometry(at, 1.0, 2.0))
+            graph.spin(0.5)
+            msg = Twist()
+            msg.linear.x = vx
+            cmd.publish(msg)
+            deadline = time.monotonic() + 120.0
+            while len(references) < n and time.monotonic() < deadline:
+                odom.publish(odometry(at, 1.0, 2.0))
+                graph.check_alive()
+                graph.spin(0.2)
+            assert len(references) == n, "\n".join(graph.output["planner_node"][-20:])
+
+        command(0.75, 10.0, 1)  # from standing: starts at 10.2 s, touchdown planned at 11.2 s
+        command(1.0, 10.5, 2)  # in jump 1's launch: chained
+        command(0.0, 11.5, 3)  # jump 2 runs (from 11.2 s): in place cannot chain, queued after it
+        graph.spin(0.5)
+    plans = [reference_codec.msg_to_trajectory(m) for m in references]
+    (first, h1), (chained, h2), (in_place, h3) = plans
+    assert first.spec.start_from is None and h1.t_start == pytest.approx(10.2)
+    assert chained.spec.start_from == first.spec.name and chained.spec.takeoff_velocity_x == 1.0
+    k = first.spec.touchdown_knot
+    assert h2.t_start == pytest.approx(10.2 + first.t[k])
+    assert abs(chained.q[0] - first.q[k]).max() < 1e-9 and abs(chained.rho[0] - first.rho[k]).max() < 1e-9
+    assert in_place.spec.start_from is None and in_place.spec.apex_rise is not None
+    assert h3.t_start == pytest.approx(h2.t_start + chained.t[-1])
+    # queued from standing where the chained plan ends (the node places a jump at the base)
+    feet_end, feet_next = chained.rho[-1, :, 0:2].mean(axis=0), in_place.rho[0, :, 0:2].mean(axis=0)
+    assert np.abs(feet_next - feet_end).max() < 0.05, (feet_end, feet_next)
+    last = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+    assert last["published"] == "3" and last["chain_fallbacks"] == "1", last
+    assert "in-place jump starts from standing" in last["chain_fallback"], last

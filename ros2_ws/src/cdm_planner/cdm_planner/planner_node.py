@@ -203,7 +203,6 @@ class PlannerNode(Node):
         """Whether a command solved now follows the executing jump's landing (lock held)."""
         return (
             self.chain_jumps
-            and vx > 0.0
             and self.current is not None
             and self.odom is not None
             and self.odom[0] < self.current.touchdown
