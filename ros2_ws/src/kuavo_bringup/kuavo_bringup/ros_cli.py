@@ -66,6 +66,13 @@ def graph_main(argv: list[str]) -> int:
     )
     parser.add_argument("--noise", action="store_true", help="sensor noise on (jumping graph)")
     parser.add_argument(
+        "--plan-timeout",
+        type=float,
+        default=180.0,
+        metavar="S",
+        help="jumping graph: wall seconds to wait for each plan (a chained 2.0 m/s re-solve takes minutes)",
+    )
+    parser.add_argument(
         "--chain",
         action="store_true",
         help="jumping graph: each later forward jump bounces from the landing before it (continuous jumping)",
@@ -93,7 +100,7 @@ def graph_main(argv: list[str]) -> int:
             control_rate_hz=args.control_rate,
             disturbance=push,
         )
-        result = run_jump_graph(jump_scenario, out, log=sys.stdout, quiet=False)
+        result = run_jump_graph(jump_scenario, out, log=sys.stdout, quiet=False, plan_timeout=args.plan_timeout)
         return _report(result, out)
     scenario = HoldScenario(
         duration=args.duration,
