@@ -6,6 +6,9 @@ in velocity; its primal and dual solution warm-start IPOPT on the NLP of the
 commanded velocity. The result is in the jump frame (standing at the origin,
 facing +x) and :func:`place_in_world` moves it to the estimated base pose.
 
+:meth:`OnlinePlanner.plan_chained` solves a command from the touchdown of a plan instead
+(continuous jumping: the jump bounces from that landing into its launch).
+
 Supported commands: v_x ∈ [0, 2] m/s forward (the span of Case 2's library),
 v_y = 0 (the library has no sideways jumps). Anything else, or a non-finite
 value, raises :class:`CommandRejected` with the reason.
@@ -197,7 +200,14 @@ class OnlinePlanner:
             ),
         )
 
-    def warm_up(self) -> None:
-        """Create the IPOPT solvers of both schedules (CasADi's expansion, ~10 s each) before commands arrive."""
+    def warm_up(self, chained: bool = False) -> None:
+        """Create the IPOPT solvers of both schedules (CasADi's expansion, ~10 s each) before commands arrive.
+
+        ``chained``: also the chained jumps' cold solver (:meth:`plan_chained`, ~15 s), solving
+        the library's chained entry nearest 1.0 m/s from the touchdown it was solved from.
+        """
         for spec in (self._in_place, self.library.nearest(JumpSpec("command", takeoff_velocity_x=1.0)).spec):
             self.planner.solve(spec, initial_guess=self.library.trajectory(spec.name))
+        if chained:
+            entry = self._chained_entry(1.0, 0.0)
+            self.plan_chained(entry.spec.takeoff_velocity_x, self.library.trajectory(entry.spec.start_from))

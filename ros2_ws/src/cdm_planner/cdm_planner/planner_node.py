@@ -164,8 +164,8 @@ class PlannerNode(Node):
         if warm_up:
             started = time.perf_counter()
             try:
-                self.online.warm_up()
-            except PlanningFailed as exc:  # the library itself does not re-solve: say so, keep serving
+                self.online.warm_up(chained=self.chain_jumps)
+            except (PlanningFailed, CommandRejected) as exc:  # the library does not re-solve: say so, keep serving
                 self.get_logger().error(f"warm-up failed: {exc}")
             with self.lock:
                 self.state = "idle"

@@ -187,3 +187,11 @@ def test_a_failed_chained_seed_falls_back_to_the_jump_from_standing(online):
     assert "seeded with chained_1.0" in tr.stats["fallback"]
     with pytest.raises(PlanningFailed, match=r"seeded with chained_1.0: .*; seeded with forward_1.0: "):
         OnlinePlanner(online.library, SeedFails(before, fail_all=True)).plan_chained(1.0, before)
+
+
+@pytest.mark.slow
+def test_warm_up_with_chained_builds_the_chained_solver(online):
+    planner = OnlinePlanner(online.library)
+    planner.warm_up(chained=True)
+    tr = planner.plan_chained(1.5, online.library.trajectory("forward_1.5"))
+    assert tr.stats["solver_setup"] is False and tr.stats["status"] == "Solve_Succeeded", tr.stats
