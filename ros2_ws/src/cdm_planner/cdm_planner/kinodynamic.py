@@ -195,6 +195,18 @@ def chained_guess(
     )
 
 
+def solve_chained(planner: KinodynamicPlanner, spec: JumpSpec, before: Trajectory, seed: Trajectory) -> Trajectory:
+    """Cold-solve the chained jump ``spec`` from the touchdown of ``before``, seeded with ``seed``
+    moved onto that touchdown's feet (:func:`chained_guess`; primal values only).
+
+    Raises:
+        PlanningFailed: IPOPT did not converge.
+    """
+    start = touchdown_state(before)
+    guess = chained_guess(seed, spec, start, before.rho[before.spec.touchdown_knot])
+    return planner.solve(spec, initial_guess=guess, start=start, cold=True)
+
+
 class PlanningFailed(RuntimeError):
     """IPOPT did not converge; the message carries its status."""
 

@@ -38,8 +38,7 @@ from cdm_planner.kinodynamic import (
     KinodynamicPlanner,
     PlannerConfig,
     Trajectory,
-    chained_guess,
-    touchdown_state,
+    solve_chained,
 )
 from cdm_planner.verification import verify
 from kuavo_description.model import urdf_path
@@ -339,9 +338,7 @@ def _solve_chained(planner, spec, specs, solved: dict, directory: Path, kept: di
         s for s in specs if s.start_from is None and s.apex_rise is None and (s.name in solved or s.name in kept)
     ]
     template = entry(min(standing, key=lambda s: abs(s.takeoff_velocity_x - spec.takeoff_velocity_x)).name)
-    start = touchdown_state(before)
-    guess = chained_guess(template, spec, start, before.rho[before.spec.touchdown_knot])
-    return planner.solve(spec, initial_guess=guess, start=start, cold=True)
+    return solve_chained(planner, spec, before, template)
 
 
 def main(argv: list[str] | None = None) -> int:

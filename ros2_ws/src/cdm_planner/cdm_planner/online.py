@@ -26,9 +26,8 @@ from cdm_planner.kinodynamic import (
     KinodynamicPlanner,
     PlanningFailed,
     Trajectory,
-    chained_guess,
     quat_mul_xyzw,
-    touchdown_state,
+    solve_chained,
 )
 from cdm_planner.library import LibraryEntry, TrajectoryLibrary
 
@@ -161,8 +160,6 @@ class OnlinePlanner:
             raise CommandRejected("an in-place jump starts from standing; it cannot follow a landing")
         if before.stance.all():
             raise CommandRejected(f"{before.spec.name} has no flight, so no touchdown to start from")
-        start = touchdown_state(before)
-        feet = before.rho[before.spec.touchdown_knot]
         entry = self._chained_entry(velocity_x, float(before.rd[before.spec.touchdown_knot, 0]))
         spec = dataclasses.replace(
             entry.spec, name=f"chained_{velocity_x:.3f}", takeoff_velocity_x=velocity_x, start_from=before.spec.name
@@ -170,9 +167,8 @@ class OnlinePlanner:
         standing = self.library.nearest(dataclasses.replace(spec, start_from=None))
         failures = []
         for seed in (entry, standing):
-            guess = chained_guess(self.library.trajectory(seed.spec.name), spec, start, feet)
             try:
-                trajectory = self.planner.solve(spec, initial_guess=guess, start=start, cold=True)
+                trajectory = solve_chained(self.planner, spec, before, self.library.trajectory(seed.spec.name))
             except PlanningFailed as exc:
                 failures.append(f"seeded with {seed.spec.name}: {exc}")
                 continue
