@@ -262,6 +262,35 @@ def test_chained_jumps_are_queued_at_the_touchdown_of_the_jump_before_them():
         queue_jumps(library, ("chained_1.0",), q, 0.5, 0.3)
 
 
+def test_the_planners_real_time_chaining_places_library_entries_as_the_in_process_loop_does():
+    """``OnlinePlanner.library_chained`` (the planner node's real-time chaining, in the jump frame
+    of the run's first jump, placed with its placement) against :func:`queue_jumps` (the
+    in-process loop's chained library entries, placed in the world one after another)."""
+    from cdm_planner.library import TrajectoryLibrary
+    from cdm_planner.online import OnlinePlanner, place_in_world
+    from kuavo_bringup.jump_loop import placement, queue_jumps
+    from kuavo_description.model import load_kuavo
+
+    library, q = TrajectoryLibrary.load(), load_kuavo().q_nominal.copy()
+    q[0:2] = [0.3, -0.1]
+    yaw = 0.4
+    q[3:7] = [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]
+    names = ("forward_1.0", "chained_1.0", "chained_1.0", "chained_1.5", "chained_1.5")
+    queued, _ = queue_jumps(library, names, q, 0.5, 0.3)
+    online = OnlinePlanner(library)
+    first = library.trajectory("forward_1.0")
+    where = placement(first, q)
+    run = [first]
+    for v in (1.0, 1.0, 1.5, 1.5):
+        run.append(online.library_chained(v, run[-1]))
+    assert [tr.spec.name for tr in run] == list(names)
+    for (_, expected, _), tr in zip(queued, run, strict=True):
+        placed = place_in_world(tr, *where)
+        np.testing.assert_allclose(placed.q, expected.q, atol=1e-9)
+        np.testing.assert_allclose(placed.rho, expected.rho, atol=1e-9)
+        np.testing.assert_allclose(placed.f, expected.f, atol=1e-9)
+
+
 def test_review_leaves_out_a_chained_launch_so_the_landing_runs_to_the_next_takeoff(tmp_path):
     """A chained jump's launch starts straight from the flight before it (the supervisor skips the
     landing): that launch is the previous jump's landing, so it does not end that jump's window."""

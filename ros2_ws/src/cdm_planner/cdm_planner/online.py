@@ -7,7 +7,9 @@ commanded velocity. The result is in the jump frame (standing at the origin,
 facing +x) and :func:`place_in_world` moves it to the estimated base pose.
 
 :meth:`OnlinePlanner.plan_chained` solves a command from the touchdown of a plan instead
-(continuous jumping: the jump bounces from that landing into its launch).
+(continuous jumping: the jump bounces from that landing into its launch);
+:meth:`OnlinePlanner.library_chained` takes the library's chained entry as it is, for when
+there is no time to solve.
 
 Supported commands: v_x ∈ [0, 2] m/s forward (the span of Case 2's library),
 v_y = 0 (the library has no sideways jumps). Anything else, or a non-finite
@@ -177,6 +179,35 @@ class OnlinePlanner:
                 trajectory.stats["fallback"] = failures[0]
             return trajectory
         raise PlanningFailed("; ".join(failures))
+
+    def library_chained(self, velocity_x: float, before: Trajectory, velocity_y: float = 0.0) -> Trajectory:
+        """The library's chained entry for the command, unsolved, to follow ``before``'s landing:
+        the real-time counterpart of :meth:`plan_chained` (no IPOPT, so no solve time).
+
+        The entry is the one :meth:`plan_chained` would take as its schedule and seed (nearest
+        in takeoff velocity, ties by start velocity), so the jump's velocity is that stored
+        entry's, not the command's. It is moved on the ground, in ``before``'s jump frame, so
+        that its feet at knot 0 are centred where ``before``'s are at its touchdown knot, the
+        placement the in-process loop gives a chained library entry: after the entry it was
+        solved from this is exact; after another jump its start is the nominal touchdown of a
+        similar one, and the MPC starts from the measured state either way. Place the result
+        where ``before`` was placed.
+
+        Raises:
+            CommandRejected: as :meth:`plan_chained`.
+        """
+        validate_command(velocity_x, velocity_y, self.max_velocity)
+        if velocity_x == 0.0:
+            raise CommandRejected("an in-place jump starts from standing; it cannot follow a landing")
+        if before.stance.all():
+            raise CommandRejected(f"{before.spec.name} has no flight, so no touchdown to start from")
+        entry = self._chained_entry(velocity_x, float(before.rd[before.spec.touchdown_knot, 0]))
+        stored = self.library.trajectory(entry.spec.name)
+        feet = before.rho[before.spec.touchdown_knot, :, 0:2].mean(axis=0)
+        shift = np.r_[feet - stored.rho[0, :, 0:2].mean(axis=0), 0.0]
+        trajectory = place_in_world(stored, shift, 0.0)
+        trajectory.stats.update(library_entry=entry.spec.name, iterations=0, wall_time_s=0.0)
+        return trajectory
 
     def _chained_entry(self, velocity_x: float, start_com_velocity_x: float) -> LibraryEntry:
         chained = [e for e in self.library.entries if e.spec.start_from is not None]

@@ -165,6 +165,34 @@ def test_commands_that_cannot_follow_a_landing_are_rejected(online):
         online.plan_chained(1.0, standing)
 
 
+def test_a_library_chained_jump_is_the_stored_entry_on_the_touchdown_feet(online):
+    """Real-time chaining: the stored entry, unsolved, its knot-0 feet on the touchdown feet of
+    the plan before it; after the entry it was solved from, the entry itself."""
+    lib = online.library
+    after_start = online.library_chained(1.0, lib.trajectory("forward_1.0"))
+    entry = lib.trajectory("chained_1.0")
+    assert entry.spec.start_from == "forward_1.0"
+    assert after_start.spec == entry.spec and after_start.stats["iterations"] == 0
+    assert after_start.stats["library_entry"] == "chained_1.0"
+    np.testing.assert_allclose(after_start.q, entry.q, atol=1e-12)
+    np.testing.assert_allclose(after_start.rho, entry.rho, atol=1e-12)
+    # a run at one speed: chained_1.0 after itself starts a cycle further on
+    again = online.library_chained(1.0, after_start)
+    k = after_start.spec.touchdown_knot
+    np.testing.assert_allclose(again.rho[0, :, 0:2].mean(axis=0), after_start.rho[k, :, 0:2].mean(axis=0), atol=1e-12)
+    step = after_start.rho[k, :, 0].mean() - after_start.rho[0, :, 0].mean()
+    assert step > 0.1
+    np.testing.assert_allclose(again.q[:, 0], entry.q[:, 0] + step, atol=1e-12)  # moved, not changed
+    np.testing.assert_allclose(again.q[:, 1:], entry.q[:, 1:], atol=1e-12)
+    np.testing.assert_allclose(again.f, entry.f, atol=1e-12)
+    # the schedule follows the landing, as plan_chained's does; in place and no flight are refused
+    assert online.library_chained(1.5, lib.trajectory("chained_2.0")).spec.name == "chained_1.5_after_2.0"
+    with pytest.raises(CommandRejected, match="in-place jump starts from standing"):
+        online.library_chained(0.0, entry)
+    with pytest.raises(CommandRejected, match="no flight"):
+        online.library_chained(1.0, dataclasses.replace(entry, stance=np.ones_like(entry.stance)))
+
+
 class SeedFails:
     """A planner stand-in for chained solves: the first seed (or every seed) fails."""
 
