@@ -13,6 +13,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <!-- Python dependencies (numpy, scipy, pin, mujoco, casadi, osqp, ...) are pinned
        once for the workspace in requirements.lock at the repository root. -->
 

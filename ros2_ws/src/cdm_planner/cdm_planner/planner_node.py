@@ -25,6 +25,19 @@ Commands while busy (documented policy):
   arrives after. An in-place command, one solved after the touchdown, or a chained solve
   that fails is queued from standing as above (logged; ``chain_fallbacks`` and the last
   ``chain_fallback`` reason in /diagnostics).
+* with ``keep_jumping`` (implies ``chain_jumps``), a command stays in force: once the last
+  plan published has started (sim time of /odom ≥ its ``t_start``), the next jump at the
+  command in force is planned after it, chained to its touchdown if forward, queued from
+  standing after it if in place (or as a fallback). A command while jumping replaces the
+  one in force from the next jump planned, so it takes effect one or two jumps later; a
+  command while standing starts jumping. ``~/stop`` (std_srvs/Trigger) ends it: nothing is
+  planned after the plans already published, and the robot lands and stands. A plan that
+  cannot be made at all ends it too (logged). /diagnostics carries ``in_force``.
+* ``chained_plans``: ``solve`` re-solves each chained jump from the touchdown it follows
+  (:meth:`OnlinePlanner.plan_chained`, 2–5 s here: in real time only a command early in a
+  jump is solved before its touchdown); ``library`` takes the library's chained entry of
+  the nearest velocity as it is (:meth:`OnlinePlanner.library_chained`, no solve: real-time
+  continuous jumping, at the library's velocities).
 """
 
 from __future__ import annotations
@@ -43,6 +56,7 @@ from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 
 from cdm_planner import reference_codec
 from cdm_planner.joint_torques import inverse_dynamics_torques
@@ -50,6 +64,8 @@ from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajecto
 from cdm_planner.library import LibraryError, TrajectoryLibrary
 from cdm_planner.online import CommandRejected, OnlinePlanner, place_in_world
 from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
+
+CHAINED_PLANS = ("solve", "library")
 
 
 def _yaw(x: float, y: float, z: float, w: float) -> float:
@@ -91,9 +107,13 @@ class PlannerNode(Node):
         library_dir = str(self.declare_parameter("library_dir", "", ro).value)
         warm_up = bool(self.declare_parameter("warm_up", True, ro).value)
         period = 1.0 / float(self.declare_parameter("diagnostics_rate_hz", 10.0, ro).value)
-        self.chain_jumps = bool(self.declare_parameter("chain_jumps", False, ro).value)
+        self.keep_jumping = bool(self.declare_parameter("keep_jumping", False, ro).value)
+        self.chain_jumps = bool(self.declare_parameter("chain_jumps", False, ro).value) or self.keep_jumping
+        self.chained_plans = str(self.declare_parameter("chained_plans", "solve", ro).value)
         if not 0.0 <= self.start_delay <= 5.0:
             raise ValueError(f"start_delay must be in [0, 5] s, got {self.start_delay}")
+        if self.chained_plans not in CHAINED_PLANS:
+            raise ValueError(f"chained_plans must be one of {CHAINED_PLANS}, got {self.chained_plans!r}")
 
         library = TrajectoryLibrary.load(Path(library_dir) if library_dir else None)
         self.online = OnlinePlanner(library, KinodynamicPlanner(), max_velocity=max_velocity)
@@ -106,6 +126,8 @@ class PlannerNode(Node):
         self.current: _Published | None = None
         self.queued_start: float | None = None
         self.jump_id = 0
+        self.in_force: tuple[float, float] | None = None  # keep_jumping: the command repeated
+        self.followed = 0  # keep_jumping: the last jump whose next jump has been planned
         self.counts = {"commands": 0, "rejected": 0, "superseded": 0, "failed": 0, "published": 0, "chain_fallbacks": 0}
         self.last: dict[str, object] = {}
         self.stopping = False
@@ -115,12 +137,15 @@ class PlannerNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(Twist, "/cmd_jump", self._on_command, 10)
         self.create_subscription(Odometry, "/odom", self._on_odom, STREAM_QOS)
+        self.create_service(Trigger, "~/stop", self._on_stop)
         self.create_timer(period, self._publish_diagnostics)
         self.worker = threading.Thread(target=self._work, args=(warm_up,), name="planner", daemon=True)
         self.worker.start()
         self.get_logger().info(
             f"library {library.directory}: {', '.join(library.names)}"
             + ("; commands during a jump chain to its touchdown" if self.chain_jumps else "")
+            + ("; a command stays in force until ~/stop" if self.keep_jumping else "")
+            + (f"; chained jumps: {self.chained_plans}" if self.chain_jumps else "")
         )
 
     # -- inputs ------------------------------------------------------------------------
@@ -133,6 +158,8 @@ class PlannerNode(Node):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         with self.lock:
             self.odom = (stamp, np.array([p.x, p.y, p.z]), _yaw(o.x, o.y, o.z, o.w))
+            if self._repeat_due():
+                self.wake.notify()
 
     def _on_command(self, msg: Twist) -> None:
         vx, vy = msg.linear.x, msg.linear.y
@@ -143,6 +170,10 @@ class PlannerNode(Node):
                 if self.odom is None:
                     raise CommandRejected("no /odom received yet: the planner does not know where the robot is")
                 now = self.odom[0]
+                if self.keep_jumping and self._jumping(now):
+                    self.in_force = (vx, vy)
+                    self.get_logger().info(f"v_x={vx} m/s in force from the next jump planned")
+                    return
                 if self.queued_start is not None and now < self.queued_start:
                     raise CommandRejected(
                         f"a jump is already queued to start at t={self.queued_start:.2f} s; "
@@ -156,6 +187,8 @@ class PlannerNode(Node):
             if self.pending is not None:
                 self.counts["superseded"] += 1
             self.pending = (vx, vy)
+            if self.keep_jumping:
+                self.in_force = (vx, vy)
             self.wake.notify()
         self.get_logger().info(f"jump command v_x={vx} m/s accepted")
 
@@ -164,7 +197,7 @@ class PlannerNode(Node):
         if warm_up:
             started = time.perf_counter()
             try:
-                self.online.warm_up(chained=self.chain_jumps)
+                self.online.warm_up(chained=self.chain_jumps and self.chained_plans == "solve")
             except (PlanningFailed, CommandRejected) as exc:  # the library does not re-solve: say so, keep serving
                 self.get_logger().error(f"warm-up failed: {exc}")
             with self.lock:
@@ -173,13 +206,40 @@ class PlannerNode(Node):
             self.get_logger().info(f"solvers ready after {time.perf_counter() - started:.1f} s")
         while True:
             with self.lock:
-                while self.pending is None and not self.stopping:
+                while self.pending is None and not self._repeat_due() and not self.stopping:
                     self.wake.wait(timeout=0.5)
                 if self.stopping:
                     return
-                command, self.pending = self.pending, None
+                if self.pending is not None:
+                    command, self.pending = self.pending, None
+                else:  # keep_jumping: the jump after the one that has started
+                    command, self.followed = self.in_force, self.current.jump_id
                 self.state = "solving"
             self._solve_and_publish(*command)
+
+    def _jumping(self, now: float) -> bool:
+        """A plan is being made, or one published has not ended (lock held)."""
+        return self.state == "solving" or (self.current is not None and now < self.current.end)
+
+    def _repeat_due(self) -> bool:
+        """keep_jumping: the last plan published has started and nothing follows it yet (lock held)."""
+        return (
+            self.keep_jumping
+            and self.in_force is not None
+            and self.current is not None
+            and self.current.jump_id != self.followed
+            and self.odom is not None
+            and self.odom[0] >= self.current.t_start
+        )
+
+    def _on_stop(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self.lock:
+            self.in_force, self.pending = None, None
+            last = self.current.jump_id if self.current is not None else None
+        response.success = True
+        response.message = "nothing planned after " + (f"jump {last}" if last else "now")
+        self.get_logger().info(f"stop: {response.message}")
+        return response
 
     def _solve_and_publish(self, vx: float, vy: float) -> None:
         started = time.perf_counter()
@@ -195,14 +255,20 @@ class PlannerNode(Node):
                     self.counts["failed"] += 1
                     self.last["failure"] = str(exc)
                     self.state = "idle"
-                self.get_logger().error(f"no plan for v_x={vx} m/s, nothing published: {exc}")
+                    ends = self.in_force is not None
+                    self.in_force = None
+                self.get_logger().error(
+                    f"no plan for v_x={vx} m/s, nothing published: {exc}" + ("; jumping stops" if ends else "")
+                )
                 return
         self._publish(trajectory, before, time.perf_counter() - started)
 
     def _chains(self, vx: float) -> bool:
-        """Whether a command solved now follows the executing jump's landing (lock held)."""
+        """Whether a command solved now follows the executing jump's landing (lock held).
+        keep_jumping queues in-place jumps from standing by design, not as a chain fallback."""
         return (
             self.chain_jumps
+            and not (self.keep_jumping and vx == 0.0)
             and self.current is not None
             and self.odom is not None
             and self.odom[0] < self.current.touchdown
@@ -210,8 +276,9 @@ class PlannerNode(Node):
 
     def _solve_chained(self, vx: float, vy: float, before: _Published) -> Trajectory | None:
         """The jump chained to ``before``'s touchdown, or None (logged) to queue it from standing."""
+        chained = self.online.library_chained if self.chained_plans == "library" else self.online.plan_chained
         try:
-            trajectory = self.online.plan_chained(vx, before.trajectory, vy)
+            trajectory = chained(vx, before.trajectory, vy)
         except (PlanningFailed, CommandRejected) as exc:
             reason = f"no chained jump after jump {before.jump_id}: {exc}"
         else:
@@ -279,6 +346,8 @@ class PlannerNode(Node):
                 if self.queued_start is not None and now >= self.queued_start:
                     self.queued_start = None
             values = {"state": state, **self.counts, **self.last}
+            if self.keep_jumping:
+                values["in_force"] = "none" if self.in_force is None else f"{self.in_force[0]:.3f} m/s"
         level = DiagnosticStatus.WARN if "failure" in self.last and state == "idle" else DiagnosticStatus.OK
         self.diag_pub.publish(diagnostic(self, level, state, values))
 
