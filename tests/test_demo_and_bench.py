@@ -5,6 +5,7 @@ import subprocess
 
 import numpy as np
 import pytest
+import yaml
 
 from kuavo_bringup.demo import run_drop
 
@@ -43,12 +44,19 @@ def test_demo_program(tmp_path):
     assert all(r["ok"] for r in rows.values()), [name for name, r in rows.items() if not r["ok"]]
     jumps = rows["case3"]["review"]["jumps"]
     assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.07 for j in jumps), jumps
-    # the shortened Case 2 goes forward at each command, continuously: 0.5, 0.5 then 1.0 m/s, each
-    # later jump chained to the landing before it, 0.07-0.16 m/s short at takeoff in-process
+    # the shortened Case 2 goes forward continuously from two commands: 0.5 m/s keeps it jumping,
+    # 1.0 m/s from the third jump, each later jump chained to the landing before it, 0.07-0.16 m/s
+    # short at takeoff in-process
+    cmd_jump = yaml.safe_load((run / "case2-graph" / "bag" / "metadata.yaml").read_text())
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"]
+        for t in cmd_jump["rosbag2_bagfile_information"]["topics_with_message_count"]
+    }
+    assert counts["/cmd_jump"] == 2 and counts["/planner/reference"] == 3, counts
     forward = rows["case2-graph"]["review"]
     distances = [j["distance"] for j in forward["jumps"]]
-    # a chained jump's predecessor is scored touchdown to touchdown: plans 0.195 / 0.238 m, then
-    # 0.537 m to the end (tests/test_graph_chain.py: 0.183 / 0.210 / 0.515 m, seed 0)
+    # a chained jump's predecessor is scored touchdown to touchdown: library chained_0.5 and
+    # chained_1.0 (seed 0: 0.183 / 0.210 / 0.494 m)
     assert len(distances) == 3, forward["jumps"]
     assert 0.15 < distances[0] < 0.25 and 0.15 < distances[1] < 0.28 and 0.38 < distances[2] < 0.6, forward["jumps"]
     assert all(-0.25 < e < 0.05 for e in forward["takeoff_velocity_error_mps"]), forward["takeoff_velocity_error_mps"]

@@ -1,6 +1,5 @@
 """planner_node as a real process: a valid /cmd_jump gives one plan on /planner/reference, a bad one is refused."""
 
-import itertools
 import time
 
 import numpy as np
@@ -123,10 +122,13 @@ def test_with_chain_jumps_a_command_during_a_flight_starts_at_its_touchdown():
 
 
 def test_with_keep_jumping_one_command_keeps_the_robot_jumping_until_stop():
-    """keep_jumping (library chaining): one command, and each time the last plan starts the next
-    is planned at the command in force, chained to its touchdown; a command while jumping takes
-    effect from the next jump planned; ~/stop ends it."""
+    """keep_jumping (library chaining): one command, and each time the supervisor starts the last
+    plan the next is planned at the command in force, chained to its touchdown; a command while
+    jumping takes effect from the next jump planned; ~/stop ends it."""
     from std_srvs.srv import Trigger
+
+    from cdm_planner import phase_codec
+    from cdm_planner.supervisor import PhaseState
 
     node = NodeSpec(
         "planner_node",
@@ -140,19 +142,27 @@ def test_with_keep_jumping_one_command_keeps_the_robot_jumping_until_stop():
         graph.subscribe(DiagnosticArray, "/diagnostics", diagnostics.append)
         cmd = graph.publisher(Twist, "/cmd_jump")
         odom = graph.publisher(Odometry, "/odom")
-        graph.wait_until_up([TopicExpectation("/cmd_jump"), TopicExpectation("/odom")], timeout=60.0)
+        phase = graph.publisher(Float64MultiArray, "/supervisor/phase")
+        graph.wait_until_up(
+            [TopicExpectation("/cmd_jump"), TopicExpectation("/odom"), TopicExpectation("/supervisor/phase")],
+            timeout=60.0,
+        )
 
-        def at(t: float, n: int, wait: float = 120.0) -> None:
-            """Odometry at sim time t until there are n plans; if there are already, for ``wait`` s."""
+        def at(t: float, n: int, running: int = 0, wait: float = 120.0) -> None:
+            """Odometry at sim time t and the supervisor running jump ``running`` (0: none), until
+            there are n plans; if there are already, for ``wait`` s."""
+            state = PhaseState(
+                t, "launch" if running else "stance", np.ones(2, bool), jump_id=running, jumps=running, t_start=t
+            )
             deadline, more = time.monotonic() + wait, n > len(references)
             while time.monotonic() < deadline and not (more and len(references) >= n):
                 odom.publish(odometry(t, 1.0, 2.0))
+                phase.publish(phase_codec.phase_to_msg(state))
                 graph.check_alive()
                 graph.spin(0.2)
-            assert len(references) == n, "\n".join(graph.output["planner_node"][-20:])
 
         def start(k: int) -> float:
-            return reference_codec.msg_to_trajectory(references[k])[1].t_start
+            return reference_codec.msg_to_trajectory(references[k - 1])[1].t_start
 
         def command(vx: float) -> None:
             msg = Twist()
@@ -163,20 +173,23 @@ def test_with_keep_jumping_one_command_keeps_the_robot_jumping_until_stop():
         at(10.0, 0, wait=1.0)
         command(0.5)
         at(10.0, 1)  # jump 1 from standing, starts at 10.2 s
-        at(start(0) - 0.01, 1, wait=1.5)  # not started yet: nothing more
-        at(start(0), 2)  # jump 1 starts: jump 2 chained to its touchdown
+        at(start(1) + 0.01, 1, wait=1.5)  # sim time past it, the supervisor not yet running it: nothing more
+        at(start(1) + 0.01, 2, running=1)  # jump 1 runs: jump 2 chained to its touchdown
         command(1.0)  # while jumping: in force from the next jump planned
-        at(start(0) + 0.05, 2, wait=1.5)
-        at(start(1), 3)  # jump 2 starts (jump 1's touchdown): jump 3 at 1.0 m/s
+        at(start(1) + 0.05, 2, running=1, wait=1.5)
+        at(start(2) - 0.02, 3, running=2)  # jump 2 starts (jump 1's touchdown, early): jump 3 at 1.0 m/s
         result = graph.call(Trigger, "/planner_node/stop", Trigger.Request())
         assert result.success and "after jump 3" in result.message, result.message
-        at(start(2), 3, wait=2.0)  # jump 3 starts: nothing follows it
+        at(start(3), 3, running=3, wait=2.0)  # jump 3 runs: nothing follows it
         graph.spin(0.5)
+    assert len(references) == 3, "\n".join(graph.output["planner_node"][-20:])
     plans = [reference_codec.msg_to_trajectory(m) for m in references]
     assert [p.spec.name for p, _ in plans] == ["forward_0.500", "chained_0.5", "chained_1.0"]
-    for (before, h_before), (plan, h) in itertools.pairwise(plans):
+    # each chained to the touchdown before it, timed from the supervisor's start of that jump
+    supervisor_starts = [plans[0][1].t_start + 0.01, plans[1][1].t_start - 0.02]
+    for (before, _), (plan, h), started in zip(plans[:-1], plans[1:], supervisor_starts, strict=True):
         k = before.spec.touchdown_knot
-        assert h.t_start == pytest.approx(h_before.t_start + before.t[k])
+        assert h.t_start == pytest.approx(started + before.t[k])
         np.testing.assert_allclose(plan.rho[0, :, 0:2].mean(axis=0), before.rho[k, :, 0:2].mean(axis=0), atol=1e-9)
     last = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
     assert last["published"] == "3" and last["chain_fallbacks"] == "0" and last["in_force"] == "none", last

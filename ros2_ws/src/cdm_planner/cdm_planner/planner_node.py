@@ -26,8 +26,8 @@ Commands while busy (documented policy):
   that fails is queued from standing as above (logged; ``chain_fallbacks`` and the last
   ``chain_fallback`` reason in /diagnostics).
 * with ``keep_jumping`` (implies ``chain_jumps``), a command stays in force: once the last
-  plan published has started (sim time of /odom ≥ its ``t_start``), the next jump at the
-  command in force is planned after it, chained to its touchdown if forward, queued from
+  plan published has started (the supervisor runs it: /supervisor/phase, read only in this
+  mode), the next jump at the command in force is planned after it, chained to its touchdown if forward, queued from
   standing after it if in place (or as a fallback). A command while jumping replaces the
   one in force from the next jump planned, so it takes effect one or two jumps later; a
   command while standing starts jumping. ``~/stop`` (std_srvs/Trigger) ends it: nothing is
@@ -42,6 +42,7 @@ Commands while busy (documented policy):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -58,7 +59,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from cdm_planner import reference_codec
+from cdm_planner import phase_codec, reference_codec
 from cdm_planner.joint_torques import inverse_dynamics_torques
 from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajectory
 from cdm_planner.library import LibraryError, TrajectoryLibrary
@@ -128,6 +129,7 @@ class PlannerNode(Node):
         self.jump_id = 0
         self.in_force: tuple[float, float] | None = None  # keep_jumping: the command repeated
         self.followed = 0  # keep_jumping: the last jump whose next jump has been planned
+        self.started = 0  # keep_jumping: the last jump the supervisor has started (/supervisor/phase)
         self.counts = {"commands": 0, "rejected": 0, "superseded": 0, "failed": 0, "published": 0, "chain_fallbacks": 0}
         self.last: dict[str, object] = {}
         self.stopping = False
@@ -138,6 +140,8 @@ class PlannerNode(Node):
         self.create_subscription(Twist, "/cmd_jump", self._on_command, 10)
         self.create_subscription(Odometry, "/odom", self._on_odom, STREAM_QOS)
         self.create_service(Trigger, "~/stop", self._on_stop)
+        if self.keep_jumping:
+            self.create_subscription(Float64MultiArray, "/supervisor/phase", self._on_phase, STREAM_QOS)
         self.create_timer(period, self._publish_diagnostics)
         self.worker = threading.Thread(target=self._work, args=(warm_up,), name="planner", daemon=True)
         self.worker.start()
@@ -158,8 +162,23 @@ class PlannerNode(Node):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         with self.lock:
             self.odom = (stamp, np.array([p.x, p.y, p.z]), _yaw(o.x, o.y, o.z, o.w))
-            if self._repeat_due():
-                self.wake.notify()
+
+    def _on_phase(self, msg: Float64MultiArray) -> None:
+        try:
+            _, phase = phase_codec.msg_to_phase(msg)
+        except reference_codec.ReferenceRejected as exc:
+            self.reasons.warn("/supervisor/phase", str(exc))
+            return
+        with self.lock:
+            if phase.jump_id > self.started:
+                self.started = phase.jump_id
+                current = self.current
+                if current is not None and current.jump_id == phase.jump_id and math.isfinite(phase.t_start):
+                    # the supervisor's start (a chained jump's: the measured touchdown before it),
+                    # so that the planned touchdown the next jump chains to does not drift
+                    self.current = dataclasses.replace(current, t_start=phase.t_start)
+                if self._repeat_due():
+                    self.wake.notify()
 
     def _on_command(self, msg: Twist) -> None:
         vx, vy = msg.linear.x, msg.linear.y
@@ -222,14 +241,14 @@ class PlannerNode(Node):
         return self.state == "solving" or (self.current is not None and now < self.current.end)
 
     def _repeat_due(self) -> bool:
-        """keep_jumping: the last plan published has started and nothing follows it yet (lock held)."""
+        """keep_jumping: the supervisor has started the last plan published, and nothing has been
+        planned after it yet (lock held)."""
         return (
             self.keep_jumping
             and self.in_force is not None
             and self.current is not None
             and self.current.jump_id != self.followed
-            and self.odom is not None
-            and self.odom[0] >= self.current.t_start
+            and self.started >= self.current.jump_id
         )
 
     def _on_stop(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:

@@ -12,9 +12,11 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
    bag per scenario, each reviewed: ``case3-graph/``, Case 3's three in-place jumps with
    sensor noise on, whose plans are also run in-process (``in-process/bag``) and compared
    tick by tick (``comparison.json``); ``case2-graph/``, Case 2 shortened to the speeds it
-   lands and jumped continuously, 0.5, 0.5 then 1.0 m/s, each later jump chained to the
-   landing before it (planner ``chain_jumps``), noise on; ``case1-graph/``, Case 1's in-place jump with the
-   20 N·m pitch torque at the apex (``scenarios/case1.yaml``'s disturbance);
+   lands and jumped continuously from two commands: /cmd_jump 0.5 m/s keeps the robot
+   jumping (planner ``keep_jumping``, each later jump the library's chained entry on the
+   landing before it), 1.0 m/s from the third jump, then ~/stop; noise on; ``case1-graph/``,
+   Case 1's in-place jump with the 20 N·m pitch torque at the apex (``scenarios/case1.yaml``'s
+   disturbance);
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →
    CDM-MPC → CMIK + landing → WBC → MuJoCo), each recorded as a bag and reviewed
    (``review.png``, ``review.json``). Default: ``case3``, the paper's three in-place jumps
@@ -181,6 +183,8 @@ class GraphJumps:
         disturbance: the scenario file whose (single) disturbance to apply, or None.
         compare: also run the graph's plans in-process and compare tick by tick.
         chain: continuous jumping (the planner's ``chain_jumps``).
+        keep: one command per change of velocity (the planner's ``keep_jumping``).
+        chained_plans: the planner's ``chained_plans`` ("solve" or "library").
     """
 
     name: str
@@ -191,15 +195,18 @@ class GraphJumps:
     disturbance: str | None = None
     compare: bool = False
     chain: bool = False
+    keep: bool = False
+    chained_plans: str = "solve"
 
 
 GRAPH_JUMPS = (
     GraphJumps("case3-graph", "Case 3: three in-place jumps, sensor noise on", (0.0, 0.0, 0.0), compare=True),
     GraphJumps(
         "case2-graph",
-        "Case 2, shortened: continuous forward jumps while /cmd_jump steps 0.5 -> 1.0 m/s, sensor noise on",
+        "Case 2, shortened: jumping on from one /cmd_jump, 0.5 then 1.0 m/s, sensor noise on",
         (0.5, 0.5, 1.0),
-        chain=True,
+        keep=True,
+        chained_plans="library",
     ),
     GraphJumps(
         "case1-graph",
@@ -211,8 +218,9 @@ GRAPH_JUMPS = (
     ),
 )
 """The jumping node graph's scenarios: Case 3, Case 2 up to the speeds it lands, continuously
-(`tests/test_graph_chain.py` runs the same; its 2.0 m/s jumps fall in-process too), Case 1 from its scenario
-file (``scenarios/case1.yaml``)."""
+from one command per speed (`tests/test_graph_chain.py` runs the same speeds with one command
+per jump and re-solved chained jumps; the 2.0 m/s relaunch fails in-process too), Case 1 from
+its scenario file (``scenarios/case1.yaml``)."""
 
 
 def graph_scenario(part: GraphJumps):
@@ -225,7 +233,13 @@ def graph_scenario(part: GraphJumps):
         (d,) = load_scenario(part.disturbance).scenario.disturbances
         disturbance = DisturbanceSpec(d.start_time, d.duration, tuple(d.force_W), tuple(d.torque_W))
     return JumpGraphScenario(
-        velocities=part.velocities, chain=part.chain, rest=part.rest, noise=part.noise, disturbance=disturbance
+        velocities=part.velocities,
+        chain=part.chain,
+        keep=part.keep,
+        chained_plans=part.chained_plans,
+        rest=part.rest,
+        noise=part.noise,
+        disturbance=disturbance,
     )
 
 

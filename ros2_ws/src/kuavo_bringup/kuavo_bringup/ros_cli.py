@@ -77,6 +77,18 @@ def graph_main(argv: list[str]) -> int:
         action="store_true",
         help="jumping graph: each later forward jump bounces from the landing before it (continuous jumping)",
     )
+    parser.add_argument(
+        "--keep",
+        action="store_true",
+        help="jumping graph: the planner's keep_jumping: one /cmd_jump per change of --jumps velocity, "
+        "the planner plans every jump after the first itself (chained), then ~/stop",
+    )
+    parser.add_argument(
+        "--chained-plans",
+        choices=("solve", "library"),
+        default="solve",
+        help="jumping graph: re-solve each chained jump, or take the library's stored chained entry",
+    )
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
@@ -95,6 +107,8 @@ def graph_main(argv: list[str]) -> int:
         jump_scenario = JumpGraphScenario(
             velocities=tuple(args.jumps),
             chain=args.chain,
+            keep=args.keep,
+            chained_plans=args.chained_plans,
             seed=args.seed,
             noise=args.noise,
             control_rate_hz=args.control_rate,

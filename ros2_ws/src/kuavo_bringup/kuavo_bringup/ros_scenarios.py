@@ -296,6 +296,11 @@ class JumpGraphScenario:
             landing before it into its launch (continuous jumping) instead of starting from
             standing after it. ``duration`` stays that of jumps from standing, so the robot
             stands for the rest.
+        keep: the planner's ``keep_jumping``: one command keeps the robot jumping; the runner
+            sends /cmd_jump only where ``velocities`` changes, each command in force from the
+            jump it is listed for, and ``~/stop`` after the last jump's plan.
+        chained_plans: the planner's ``chained_plans`` ("solve": re-solve each chained jump;
+            "library": the stored chained entries, no solve).
         start: the first jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
         rest: standing time after the last plan before the sim stops [s].
         horizon: the plan's duration [s] (the library's jumps: 2.0 s).
@@ -307,6 +312,8 @@ class JumpGraphScenario:
 
     velocities: tuple[float, ...] = (0.0,)
     chain: bool = False
+    keep: bool = False
+    chained_plans: str = "solve"
     start: float = 0.5
     rest: float = 0.8
     horizon: float = 2.0
@@ -348,7 +355,13 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
             "planner_node",
             "cdm_planner",
             "planner_node",
-            overrides={"start_delay": s.start, "warm_up": False, "chain_jumps": s.chain},
+            overrides={
+                "start_delay": s.start,
+                "warm_up": False,
+                "chain_jumps": s.chain,
+                "keep_jumping": s.keep,
+                "chained_plans": s.chained_plans,
+            },
         ),
         NodeSpec("supervisor_node", "cdm_planner", "supervisor_node"),
         NodeSpec("mpc_node", "cdm_mpc", "mpc_node", overrides={"supervised": True, "inertia_model": s.inertia_model}),
@@ -389,6 +402,10 @@ def run_jump_graph(
     Each later command is sent while the previous jump executes, with the sim paused until
     its plan has reached the supervisor and the MPC (lockstep: the pause changes no trace),
     so every plan's start and placement are the planner's queue rule, not its solve time.
+    With ``keep`` the planner plans each next jump itself when the last one starts; the
+    runner pauses the sim there, until that plan has arrived, and changes the command in
+    force while the sim is paused and the planner waits, so each jump's command is the
+    one listed for it.
     """
     from geometry_msgs.msg import Twist
     from nav_msgs.msg import Odometry
@@ -422,30 +439,8 @@ def run_jump_graph(
             raise GraphError(f"could not step the sim: {result.message}")
         _wait(graph, lambda: seen["odom"] >= 1, 30.0, "no /odom after the first tick")
         publisher = graph.publisher(Twist, "/cmd_jump")
-        for k, velocity in enumerate(s.velocities, start=1):
-            if k > 1:  # while jump k−1 executes: pause, command, wait for the plan
-                launched = f"→ launch (jump {k - 1})"
-                _wait(
-                    graph,
-                    lambda x=launched: any(x in line for line in graph.output["supervisor_node"]),
-                    max(300.0, 60.0 * s.duration),
-                    f"jump {k - 1} did not start",
-                )
-                _set_paused(graph, True)
-            command = Twist()
-            command.linear.x = float(velocity)
-            publisher.publish(command)
-            _wait(
-                graph,
-                lambda n=k: seen["reference"] >= n,
-                plan_timeout,
-                f"the planner published no plan {k}",
-                "planner_node",
-            )
-            for node, text in (("supervisor_node", f"jump {k} ("), ("mpc_node", f"received jump {k} ")):
-                got = lambda n=node, x=text: any(x in line for line in graph.output[n])  # noqa: E731
-                _wait(graph, got, 30.0, f"{node}: no plan {k}", node)
-            _set_paused(graph, False)
+        jumps = _keep_jumping if s.keep else _command_each_jump
+        jumps(graph, s, publisher, seen, plan_timeout)
         graph.wait_for_exit("sim_node", timeout=max(300.0, 60.0 * s.duration))
     finally:
         codes = graph.stop(last=("estimator_node", "recorder_node"), drain=wait_for_recorder_idle)
@@ -453,6 +448,69 @@ def run_jump_graph(
     summary_path = out / "sim_summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     return ScenarioResult(out, out / "bag", summary, codes, time.perf_counter() - started, graph.output)
+
+
+def _wait_for_plan(graph: Graph, k: int, seen: dict, plan_timeout: float) -> None:
+    """Until plan k is published and has reached the supervisor and the MPC."""
+    _wait(graph, lambda: seen["reference"] >= k, plan_timeout, f"the planner published no plan {k}", "planner_node")
+    for node, text in (("supervisor_node", f"jump {k} ("), ("mpc_node", f"received jump {k} ")):
+        got = lambda n=node, x=text: any(x in line for line in graph.output[n])  # noqa: E731
+        _wait(graph, got, 30.0, f"{node}: no plan {k}", node)
+
+
+def _wait_for_launch(graph: Graph, s: JumpGraphScenario, k: int) -> None:
+    """Until the supervisor has started jump k."""
+    launched = f"→ launch (jump {k})"
+    _wait(
+        graph,
+        lambda: any(launched in line for line in graph.output["supervisor_node"]),
+        max(300.0, 60.0 * s.duration),
+        f"jump {k} did not start",
+    )
+
+
+def _command_each_jump(graph: Graph, s: JumpGraphScenario, publisher, seen: dict, plan_timeout: float) -> None:
+    """One command per jump, each later one while the jump before it executes (sim paused)."""
+    from geometry_msgs.msg import Twist
+
+    for k, velocity in enumerate(s.velocities, start=1):
+        if k > 1:  # while jump k−1 executes: pause, command, wait for the plan
+            _wait_for_launch(graph, s, k - 1)
+            _set_paused(graph, True)
+        command = Twist()
+        command.linear.x = float(velocity)
+        publisher.publish(command)
+        _wait_for_plan(graph, k, seen, plan_timeout)
+        _set_paused(graph, False)
+
+
+def _keep_jumping(graph: Graph, s: JumpGraphScenario, publisher, seen: dict, plan_timeout: float) -> None:
+    """``keep``: one command per change of velocity; the planner plans each next jump when the
+    supervisor starts the last one, and the sim waits for it there."""
+    from geometry_msgs.msg import Twist
+
+    def command(velocity: float, accepted: str) -> None:
+        msg = Twist()
+        msg.linear.x = float(velocity)
+        done = len([line for line in graph.output["planner_node"] if accepted in line])
+        publisher.publish(msg)
+        got = lambda: len([line for line in graph.output["planner_node"] if accepted in line]) > done  # noqa: E731
+        _wait(graph, got, 30.0, f"the planner did not take v_x={velocity}", "planner_node")
+
+    velocities = [float(v) for v in s.velocities]
+    command(velocities[0], f"jump command v_x={velocities[0]} m/s accepted")
+    _wait_for_plan(graph, 1, seen, plan_timeout)
+    for k in range(2, len(velocities) + 1):
+        if velocities[k - 1] != velocities[k - 2]:  # the planner waits for jump k−1 to start
+            command(velocities[k - 1], f"v_x={velocities[k - 1]} m/s in force from the next jump planned")
+        _set_paused(graph, False)
+        _wait_for_launch(graph, s, k - 1)
+        _set_paused(graph, True)
+        _wait_for_plan(graph, k, seen, plan_timeout)
+    result = graph.call(Trigger, "/planner_node/stop", Trigger.Request())
+    if not result.success:
+        raise GraphError(f"could not stop the planner: {result.message}")
+    _set_paused(graph, False)
 
 
 def _set_paused(graph: Graph, paused: bool) -> None:
