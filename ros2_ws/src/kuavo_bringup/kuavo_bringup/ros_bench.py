@@ -32,7 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kuavo_description.ros_common import STREAM_QOS, make_executor, run_node
+from kuavo_description.ros_common import STREAM_QOS, make_executor, run_node, running
 
 FAN_OUT = 3
 """Subscriber processes per published topic (``/joint_states`` has four in the graph)."""
@@ -71,7 +71,7 @@ def _helper(role: str, lifetime: float) -> None:
     end = time.monotonic() + lifetime
 
     def run(_node: Node, executor) -> None:
-        while rclpy.ok() and time.monotonic() < end:
+        while running() and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.1)
 
     run_node(_Sink if role == "sink" else _Echo, run=run)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import faulthandler
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -21,6 +22,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from kuavo_description.typed_config import ConfigError, flatten, from_dict, unflatten
 
@@ -119,9 +121,23 @@ def make_executor(context: Context | None = None, kind: str | None = None) -> Ex
     return SingleThreadedExecutor(context=context)
 
 
+_STOP = threading.Event()
+
+
+def running() -> bool:
+    """False once the node has been asked to stop (SIGINT/SIGTERM under :func:`run_node`) or
+    its context has shut down: the condition of every node's loop."""
+    return not _STOP.is_set() and rclpy.ok()
+
+
+def request_stop(_signum: int | None = None, _frame: object = None) -> None:
+    """Ask the node's loop to end (:func:`run_node`'s SIGINT and SIGTERM handler)."""
+    _STOP.set()
+
+
 def spin(node: Node, executor: Executor) -> None:
-    """Spin until the context shuts down (SIGINT/SIGTERM), one ``spin_once`` at a time."""
-    while rclpy.ok():
+    """Spin until :func:`running` is False, one ``spin_once`` at a time."""
+    while running():
         executor.spin_once(timeout_sec=0.1)
 
 
@@ -160,8 +176,17 @@ def run_node(
     SIGTERM handlers never run, until SIGKILL. Past the bound ``faulthandler`` prints every
     thread's stack to stderr and ends the process with status 1: a hung exit is reported as a
     failure, with where it hung, instead of needing ``kill -9``.
+
+    SIGINT and SIGTERM only ask the loop to end (:func:`request_stop`; a ``run`` loops while
+    :func:`running`): the clean-up then runs in this thread, after the executor's last
+    ``spin_once`` has returned. rclpy's own handlers shut the context down from the signal
+    instead, while the executor may be dispatching; an ``ik_node`` once hung that way at the
+    end of a graph run, deaf to SIGTERM, inside the events executor (a QoS event handler's
+    ``__exit__``, its stack dump), until SIGKILL.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
     enable_stack_dump()
     node = None
     try:
@@ -224,6 +249,8 @@ __all__ = [
     "ReasonLog",
     "declare_config",
     "diagnostic",
+    "request_stop",
     "run_node",
+    "running",
     "spin",
 ]

@@ -80,7 +80,7 @@ def test_a_node_whose_teardown_hangs_prints_its_stacks_and_exits_1():
     code = (
         "import time\n"
         "from rclpy.node import Node\n"
-        "from kuavo_description.ros_common import run_node\n"
+        "from kuavo_description.ros_common import run_node, running\n"
         "class Stuck(Node):\n"
         "    def __init__(self):\n"
         "        super().__init__('stuck')\n"
@@ -88,7 +88,7 @@ def test_a_node_whose_teardown_hangs_prints_its_stacks_and_exits_1():
         "        time.sleep(120)\n"
         "def ready(node, executor):\n"
         "    print('ready', flush=True)\n"
-        "    while True:\n"
+        "    while running():\n"
         "        executor.spin_once(timeout_sec=0.1)\n"
         "run_node(Stuck, ['--ros-args', '-r', '__ns:=/teardown_test'], run=ready)\n"
     )
@@ -144,7 +144,7 @@ def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
 
     code = (
         "from rclpy.node import Node\n"
-        "from kuavo_description.ros_common import run_node\n"
+        "from kuavo_description.ros_common import run_node, running\n"
         "class Ticker(Node):\n"
         "    def __init__(self):\n"
         "        super().__init__('ticker')\n"

@@ -31,7 +31,6 @@ import sys
 import time
 from pathlib import Path
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import Executor
@@ -40,7 +39,7 @@ from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, run_node
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, run_node, running
 from kuavo_sim_bridge.bag_format import offered_qos
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
@@ -82,7 +81,7 @@ class RecorderNode(Node):
     def run(self, executor: Executor) -> None:
         """Deliver messages and, when each falls due, do the periodic work, until shutdown."""
         due = [time.monotonic()] * len(self.periodic)
-        while rclpy.ok():
+        while running():
             for i, (period, work) in enumerate(self.periodic):
                 if time.monotonic() >= due[i]:
                     work()

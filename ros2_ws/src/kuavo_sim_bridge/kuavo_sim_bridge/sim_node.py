@@ -25,7 +25,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -45,6 +44,7 @@ from kuavo_description.ros_common import (
     declare_config,
     diagnostic,
     run_node,
+    running,
 )
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
@@ -198,7 +198,7 @@ class SimNode(Node):
     def choose_command(self, stamp: int, executor: Executor) -> np.ndarray:
         if self.mode == "lockstep":
             deadline = time.perf_counter() + self.command_timeout
-            while stamp not in self.commands and rclpy.ok():
+            while stamp not in self.commands and running():
                 remaining = deadline - time.perf_counter()
                 if remaining <= 0:
                     break
@@ -230,7 +230,7 @@ class SimNode(Node):
         period = 1.0 / self.sim.config.control_rate_hz
         next_wall = None
         last_paused_diagnostic = -math.inf
-        while rclpy.ok():
+        while running():
             if self.paused and self.steps_requested == 0:
                 self.clock.stop(time.perf_counter(), self.sim.time)
                 executor.spin_once(timeout_sec=0.05)
