@@ -124,11 +124,13 @@ def test_with_chain_jumps_a_command_during_a_flight_starts_at_its_touchdown():
 def test_with_keep_jumping_one_command_keeps_the_robot_jumping_until_stop():
     """keep_jumping (library chaining): one command, and each time the supervisor starts the last
     plan the next is planned at the command in force, chained to its touchdown; a command while
-    jumping takes effect from the next jump planned; ~/stop ends it."""
-    from std_srvs.srv import Trigger
+    jumping takes effect from the next jump planned; ~/stop (through ``./kuavo cmd stop``) ends it."""
+    import subprocess
 
     from cdm_planner import phase_codec
     from cdm_planner.supervisor import PhaseState
+
+    from workspace import REPO_ROOT
 
     node = NodeSpec(
         "planner_node",
@@ -178,8 +180,14 @@ def test_with_keep_jumping_one_command_keeps_the_robot_jumping_until_stop():
         command(1.0)  # while jumping: in force from the next jump planned
         at(start(1) + 0.05, 2, running=1, wait=1.5)
         at(start(2) - 0.02, 3, running=2)  # jump 2 starts (jump 1's touchdown, early): jump 3 at 1.0 m/s
-        result = graph.call(Trigger, "/planner_node/stop", Trigger.Request())
-        assert result.success and "after jump 3" in result.message, result.message
+        stop = subprocess.run(  # the planner's ~/stop, as `ros2 service call` would
+            [str(REPO_ROOT / "kuavo"), "cmd", "--domain-id", str(graph.domain_id), "stop"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert stop.returncode == 0 and '"success": true' in stop.stdout, stop.stdout + stop.stderr
+        assert "nothing planned after jump 3" in stop.stdout, stop.stdout
         at(start(3), 3, running=3, wait=2.0)  # jump 3 runs: nothing follows it
         graph.spin(0.5)
     assert len(references) == 3, "\n".join(graph.output["planner_node"][-20:])

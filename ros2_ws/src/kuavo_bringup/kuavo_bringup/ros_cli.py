@@ -152,6 +152,7 @@ def cmd_main(argv: list[str]) -> int:
     dist.add_argument("--at", type=float, default=0.0, help="sim time to start [s] (0: now)")
     for name in ("reset", "pause", "resume", "step"):
         sub.add_parser(name, help=f"{name} the simulation (sim_node services)")
+    sub.add_parser("stop", help="end keep_jumping: the planner plans no further jump (planner_node ~/stop)")
     parser.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     args = parser.parse_args(argv)
 
@@ -182,6 +183,8 @@ def cmd_main(argv: list[str]) -> int:
             return _publish_once(node, WrenchStamped, "/disturbance", msg)
         if args.what in ("pause", "resume"):
             return _call(node, SetBool, "/sim_node/pause", SetBool.Request(data=args.what == "pause"))
+        if args.what == "stop":
+            return _call(node, Trigger, "/planner_node/stop", Trigger.Request())
         return _call(node, Trigger, f"/sim_node/{args.what}", Trigger.Request())
     finally:
         node.destroy_node()
