@@ -27,12 +27,13 @@ Commands while busy (documented policy):
   ``chain_fallback`` reason in /diagnostics).
 * with ``keep_jumping`` (implies ``chain_jumps``), a command stays in force: once the last
   plan published has started (the supervisor runs it: /supervisor/phase, read only in this
-  mode), the next jump at the command in force is planned after it, chained to its touchdown if forward, queued from
-  standing after it if in place (or as a fallback). A command while jumping replaces the
-  one in force from the next jump planned, so it takes effect one or two jumps later; a
-  command while standing starts jumping. ``~/stop`` (std_srvs/Trigger) ends it: nothing is
-  planned after the plans already published, and the robot lands and stands. A plan that
-  cannot be made at all ends it too (logged). /diagnostics carries ``in_force``.
+  mode), the next jump at the command in force is planned after it, chained to its
+  touchdown if forward, queued from standing after it if in place (or as a fallback). A
+  command while jumping replaces the one in force from the next jump planned, so it takes
+  effect one or two jumps later; a command while standing starts jumping. ``~/stop``
+  (std_srvs/Trigger) ends it: nothing is planned after the plans already published (and the
+  one being planned, if any), and the robot lands and stands. A plan that cannot be made at
+  all ends it too (logged). /diagnostics carries ``in_force``.
 * ``chained_plans``: ``solve`` re-solves each chained jump from the touchdown it follows
   (:meth:`OnlinePlanner.plan_chained`, 2–5 s here: in real time only a command early in a
   jump is solved before its touchdown); ``library`` takes the library's chained entry of
@@ -255,8 +256,11 @@ class PlannerNode(Node):
         with self.lock:
             self.in_force, self.pending = None, None
             last = self.current.jump_id if self.current is not None else None
+            solving = self.state == "solving"
         response.success = True
         response.message = "nothing planned after " + (f"jump {last}" if last else "now")
+        if solving:
+            response.message += " and the one being planned now"
         self.get_logger().info(f"stop: {response.message}")
         return response
 

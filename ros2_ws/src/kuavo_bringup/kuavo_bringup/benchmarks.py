@@ -172,6 +172,23 @@ def bench_planner(quick: bool) -> list[BenchResult]:
             "planner NLP expansion (one-off)", np.array(setups), "s", notes="per schedule and start mode, at start-up"
         )
     )
+    # Chaining without a solve (keep_jumping with chained_plans: library): 1.0 m/s after a
+    # chained 1.0 m/s jump, against the chained re-solve of the same command (chained_plans: solve).
+    before = library.trajectory("chained_1.0")
+    times = time_calls(lambda: online.library_chained(1.0, before), 20 if quick else 200)
+    reference = None
+    if not quick:
+        online.plan_chained(1.0, before)  # builds the chained NLP
+        reference = online.plan_chained(1.0, before).stats["wall_time_s"] * 1e3
+    results.append(
+        summarise(
+            "planner chained 1.0 m/s, library entry (no solve)",
+            times,
+            "ms",
+            reference_median=reference,
+            notes="after chained_1.0; reference: the chained re-solve of the same command",
+        )
+    )
     return results
 
 
