@@ -144,9 +144,9 @@ def test_with_keep_jumping_one_command_keeps_the_robot_jumping_until_stop():
         graph.subscribe(DiagnosticArray, "/diagnostics", diagnostics.append)
         cmd = graph.publisher(Twist, "/cmd_jump")
         odom = graph.publisher(Odometry, "/odom")
-        phase = graph.publisher(Float64MultiArray, "/supervisor/phase")
+        phase = graph.publisher(Float64MultiArray, "/supervisor/transition", qos=LATCHED_QOS)
         graph.wait_until_up(
-            [TopicExpectation("/cmd_jump"), TopicExpectation("/odom"), TopicExpectation("/supervisor/phase")],
+            [TopicExpectation("/cmd_jump"), TopicExpectation("/odom"), TopicExpectation("/supervisor/transition")],
             timeout=60.0,
         )
 

@@ -26,8 +26,8 @@ Commands while busy (documented policy):
   that fails is queued from standing as above (logged; ``chain_fallbacks`` and the last
   ``chain_fallback`` reason in /diagnostics).
 * with ``keep_jumping`` (implies ``chain_jumps``), a command stays in force: once the last
-  plan published has started (the supervisor runs it: /supervisor/phase, read only in this
-  mode), the next jump at the command in force is planned after it, chained to its
+  plan published has started (the supervisor runs it: /supervisor/transition, read only in
+  this mode), the next jump at the command in force is planned after it, chained to its
   touchdown if forward, queued from standing after it if in place (or as a fallback). A
   command while jumping replaces the one in force from the next jump planned, so it takes
   effect one or two jumps later; a command while standing starts jumping. ``~/stop``
@@ -130,7 +130,7 @@ class PlannerNode(Node):
         self.jump_id = 0
         self.in_force: tuple[float, float] | None = None  # keep_jumping: the command repeated
         self.followed = 0  # keep_jumping: the last jump whose next jump has been planned
-        self.started = 0  # keep_jumping: the last jump the supervisor has started (/supervisor/phase)
+        self.started = 0  # keep_jumping: the last jump the supervisor has started (/supervisor/transition)
         self.counts = {"commands": 0, "rejected": 0, "superseded": 0, "failed": 0, "published": 0, "chain_fallbacks": 0}
         self.last: dict[str, object] = {}
         self.stopping = False
@@ -142,7 +142,7 @@ class PlannerNode(Node):
         self.create_subscription(Odometry, "/odom", self._on_odom, STREAM_QOS)
         self.create_service(Trigger, "~/stop", self._on_stop)
         if self.keep_jumping:
-            self.create_subscription(Float64MultiArray, "/supervisor/phase", self._on_phase, STREAM_QOS)
+            self.create_subscription(Float64MultiArray, "/supervisor/transition", self._on_phase, LATCHED_QOS)
         self.create_timer(period, self._publish_diagnostics)
         self.worker = threading.Thread(target=self._work, args=(warm_up,), name="planner", daemon=True)
         self.worker.start()
@@ -168,7 +168,7 @@ class PlannerNode(Node):
         try:
             _, phase = phase_codec.msg_to_phase(msg)
         except reference_codec.ReferenceRejected as exc:
-            self.reasons.warn("/supervisor/phase", str(exc))
+            self.reasons.warn("/supervisor/transition", str(exc))
             return
         with self.lock:
             if phase.jump_id > self.started:

@@ -5,7 +5,10 @@ each published plan (a new ``jump_id`` on /planner/reference) is queued to start
 ``t_start``; every state tick (both /foot_contact wrenches of one stamp) advances the
 phase on measured contact (:func:`kuavo_description.contact.sole_in_contact`) and is
 answered by one /supervisor/phase message with that stamp (:mod:`cdm_planner.phase_codec`),
-which the MPC, IK and WBC nodes act on. /diagnostics carries the phase, the jump counters
+which the MPC, IK and WBC nodes act on. The ticks where the phase changes (a jump starts,
+takes off, touches down, ends) are also published on /supervisor/transition (latched): a
+few messages per jump, for nodes that need the events, not the 500 Hz stream (the planner's
+``keep_jumping``). /diagnostics carries the phase, the jump counters
 and the measured takeoff and touchdown of the last jump.
 
 Invalid inputs are logged with the reason and skipped; a tick whose wrenches are
@@ -49,6 +52,7 @@ class SupervisorNode(Node):
         self.counts = {"ticks": 0, "jumps_queued": 0, "rejected": 0}
         self.last_stamp: int | None = None
         self.pub = self.create_publisher(Float64MultiArray, "/supervisor/phase", STREAM_QOS)
+        self.transition_pub = self.create_publisher(Float64MultiArray, "/supervisor/transition", LATCHED_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for sole in SOLES:
             self.create_subscription(
@@ -100,8 +104,10 @@ class SupervisorNode(Node):
         state = self.supervisor.state(t, contact)
         self.last_stamp = stamp
         self.counts["ticks"] += 1
-        self.pub.publish(phase_codec.phase_to_msg(state))
+        msg = phase_codec.phase_to_msg(state)
+        self.pub.publish(msg)
         if state.phase != previous:
+            self.transition_pub.publish(msg)
             self.get_logger().info(f"t={t:.3f} s: {previous} → {state.phase} (jump {state.jump_id})")
 
     def _diagnostics(self) -> None:

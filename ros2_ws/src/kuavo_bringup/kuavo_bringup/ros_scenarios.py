@@ -384,6 +384,7 @@ def jump_graph_expectations() -> list[TopicExpectation]:
         TopicExpectation("/foot_contact/r_sole", 1, 3),
         TopicExpectation("/odom", 1, 5),  # planner, mpc, ik, wbc, recorder
         TopicExpectation("/supervisor/phase", 1, 3),  # mpc, ik, recorder
+        TopicExpectation("/supervisor/transition", 1, 1),  # recorder (and the planner with keep)
         TopicExpectation("/planner/reference", 1, 3),  # supervisor, mpc, recorder
         TopicExpectation("/mpc/plan", 1, 2),
         TopicExpectation("/ik/reference", 1, 2),
