@@ -157,12 +157,7 @@ class OnlinePlanner:
                 library has no chained entry.
             cdm_planner.kinodynamic.PlanningFailed: neither seed converged.
         """
-        validate_command(velocity_x, velocity_y, self.max_velocity)
-        if velocity_x == 0.0:
-            raise CommandRejected("an in-place jump starts from standing; it cannot follow a landing")
-        if before.stance.all():
-            raise CommandRejected(f"{before.spec.name} has no flight, so no touchdown to start from")
-        entry = self._chained_entry(velocity_x, float(before.rd[before.spec.touchdown_knot, 0]))
+        entry = self._chained_schedule(velocity_x, velocity_y, before)
         spec = dataclasses.replace(
             entry.spec, name=f"chained_{velocity_x:.3f}", takeoff_velocity_x=velocity_x, start_from=before.spec.name
         )
@@ -196,18 +191,23 @@ class OnlinePlanner:
         Raises:
             CommandRejected: as :meth:`plan_chained`.
         """
-        validate_command(velocity_x, velocity_y, self.max_velocity)
-        if velocity_x == 0.0:
-            raise CommandRejected("an in-place jump starts from standing; it cannot follow a landing")
-        if before.stance.all():
-            raise CommandRejected(f"{before.spec.name} has no flight, so no touchdown to start from")
-        entry = self._chained_entry(velocity_x, float(before.rd[before.spec.touchdown_knot, 0]))
+        entry = self._chained_schedule(velocity_x, velocity_y, before)
         stored = self.library.trajectory(entry.spec.name)
         feet = before.rho[before.spec.touchdown_knot, :, 0:2].mean(axis=0)
         shift = np.r_[feet - stored.rho[0, :, 0:2].mean(axis=0), 0.0]
         trajectory = place_in_world(stored, shift, 0.0)
         trajectory.stats.update(library_entry=entry.spec.name, iterations=0, wall_time_s=0.0)
         return trajectory
+
+    def _chained_schedule(self, velocity_x: float, velocity_y: float, before: Trajectory) -> LibraryEntry:
+        """The chained library entry a command after ``before``'s landing takes (raises
+        :class:`CommandRejected` for a command that cannot follow a landing)."""
+        validate_command(velocity_x, velocity_y, self.max_velocity)
+        if velocity_x == 0.0:
+            raise CommandRejected("an in-place jump starts from standing; it cannot follow a landing")
+        if before.stance.all():
+            raise CommandRejected(f"{before.spec.name} has no flight, so no touchdown to start from")
+        return self._chained_entry(velocity_x, float(before.rd[before.spec.touchdown_knot, 0]))
 
     def _chained_entry(self, velocity_x: float, start_com_velocity_x: float) -> LibraryEntry:
         chained = [e for e in self.library.entries if e.spec.start_from is not None]
