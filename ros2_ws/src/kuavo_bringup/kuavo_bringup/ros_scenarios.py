@@ -298,7 +298,8 @@ class JumpGraphScenario:
             stands for the rest.
         keep: the planner's ``keep_jumping``: one command keeps the robot jumping; the runner
             sends /cmd_jump only where ``velocities`` changes, each command in force from the
-            jump it is listed for, and ``~/stop`` after the last jump's plan.
+            jump it is listed for, and ``~/stop`` after the last jump's plan (``duration``
+            as with ``chain``).
         chained_plans: the planner's ``chained_plans`` ("solve": re-solve each chained jump;
             "library": the stored chained entries, no solve).
         start: the first jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
