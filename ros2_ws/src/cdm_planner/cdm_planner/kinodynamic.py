@@ -157,6 +157,17 @@ def touchdown_state(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     return trajectory.q[k].copy(), trajectory.v[k].copy()
 
 
+def ground_shift(points: np.ndarray, onto: np.ndarray) -> np.ndarray:
+    """The shift on the ground (3,: x, y, 0) that moves the centre of the contact points
+    ``points`` (n, 3) onto the centre of ``onto`` (m, 3): a chained jump's knot-0 feet onto the
+    touchdown feet of the jump before it."""
+    shift = np.zeros(3)
+    shift[0:2] = np.asarray(onto, dtype=float)[:, 0:2].mean(axis=0) - np.asarray(points, dtype=float)[:, 0:2].mean(
+        axis=0
+    )
+    return shift
+
+
 def chained_guess(
     template: Trajectory, spec: JumpSpec, start: tuple[np.ndarray, np.ndarray], start_feet: np.ndarray
 ) -> Trajectory:
@@ -173,8 +184,7 @@ def chained_guess(
         raise ValueError(f"template {template.spec.name} has knots {template.spec.dt} s apart, {spec.name} {spec.dt} s")
     knots = np.clip(np.arange(N + 1) + template.spec.takeoff_knot - spec.takeoff_knot, 0, len(template.t) - 1)
     q0, v0 = (np.asarray(x, dtype=float) for x in start)
-    shift = np.zeros(3)
-    shift[0:2] = np.asarray(start_feet, dtype=float)[:, 0:2].mean(axis=0) - template.rho[knots[0], :, 0:2].mean(axis=0)
+    shift = ground_shift(template.rho[knots[0]], start_feet)
     q, v = template.q[knots].copy(), template.v[knots].copy()
     q[:, 0:3] += shift
     q[0], v[0] = q0, v0

@@ -28,6 +28,7 @@ from cdm_planner.kinodynamic import (
     KinodynamicPlanner,
     PlanningFailed,
     Trajectory,
+    ground_shift,
     quat_mul_xyzw,
     solve_chained,
 )
@@ -193,9 +194,7 @@ class OnlinePlanner:
         """
         entry = self._chained_schedule(velocity_x, velocity_y, before)
         stored = self.library.trajectory(entry.spec.name)
-        feet = before.rho[before.spec.touchdown_knot, :, 0:2].mean(axis=0)
-        shift = np.r_[feet - stored.rho[0, :, 0:2].mean(axis=0), 0.0]
-        trajectory = place_in_world(stored, shift, 0.0)
+        trajectory = place_in_world(stored, ground_shift(stored.rho[0], before.rho[before.spec.touchdown_knot]), 0.0)
         trajectory.stats.update(library_entry=entry.spec.name, iterations=0, wall_time_s=0.0)
         return trajectory
 

@@ -142,7 +142,7 @@ class PlannerNode(Node):
         self.create_subscription(Odometry, "/odom", self._on_odom, STREAM_QOS)
         self.create_service(Trigger, "~/stop", self._on_stop)
         if self.keep_jumping:
-            self.create_subscription(Float64MultiArray, "/supervisor/transition", self._on_phase, LATCHED_QOS)
+            self.create_subscription(Float64MultiArray, "/supervisor/transition", self._on_transition, LATCHED_QOS)
         self.create_timer(period, self._publish_diagnostics)
         self.worker = threading.Thread(target=self._work, args=(warm_up,), name="planner", daemon=True)
         self.worker.start()
@@ -164,7 +164,7 @@ class PlannerNode(Node):
         with self.lock:
             self.odom = (stamp, np.array([p.x, p.y, p.z]), _yaw(o.x, o.y, o.z, o.w))
 
-    def _on_phase(self, msg: Float64MultiArray) -> None:
+    def _on_transition(self, msg: Float64MultiArray) -> None:
         try:
             _, phase = phase_codec.msg_to_phase(msg)
         except reference_codec.ReferenceRejected as exc:

@@ -29,7 +29,7 @@ from cdm_mpc.inertia_model import InertiaModelConfig
 from cdm_mpc.jump_stage import JumpMpc, plan_channels
 from cdm_mpc.problem import MpcConfig
 from cdm_mpc.state_adapter import StateAdapter
-from cdm_planner.kinodynamic import Trajectory
+from cdm_planner.kinodynamic import Trajectory, ground_shift
 from cdm_planner.library import TrajectoryLibrary
 from cdm_planner.online import place_in_world
 from cdm_planner.supervisor import PHASES, JumpRecord, JumpSupervisor
@@ -139,9 +139,8 @@ def queue_jumps(library: TrajectoryLibrary, names: tuple[str, ...], q: np.ndarra
                 raise ValueError(f"{name} starts at a touchdown, so it must follow a jump")
             _, placed_before, t_before, yaw = previous
             td = placed_before.spec.touchdown_knot
-            feet = placed_before.rho[td, :, 0:2].mean(axis=0)
             turned = place_in_world(trajectory, np.zeros(3), yaw)
-            where = (np.r_[feet - turned.rho[0, :, 0:2].mean(axis=0), 0.0], yaw)
+            where = (ground_shift(turned.rho[0], placed_before.rho[td]), yaw)
             t_start = t_before + placed_before.t[td]
         placed = place_in_world(trajectory, *where)
         jumps.append((name, placed, t_start))

@@ -492,11 +492,13 @@ def _keep_jumping(graph: Graph, s: JumpGraphScenario, publisher, seen: dict, pla
     from geometry_msgs.msg import Twist
 
     def command(velocity: float, accepted: str) -> None:
+        """Publish, and wait for the planner's log line that it took the command."""
+        log = graph.output["planner_node"]
         msg = Twist()
         msg.linear.x = float(velocity)
-        done = len([line for line in graph.output["planner_node"] if accepted in line])
+        seen_lines = len(log)
         publisher.publish(msg)
-        got = lambda: len([line for line in graph.output["planner_node"] if accepted in line]) > done  # noqa: E731
+        got = lambda: any(accepted in line for line in log[seen_lines:])  # noqa: E731
         _wait(graph, got, 30.0, f"the planner did not take v_x={velocity}", "planner_node")
 
     velocities = [float(v) for v in s.velocities]
