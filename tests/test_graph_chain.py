@@ -48,6 +48,14 @@ def test_later_commands_are_chained_to_the_touchdown_before(run):
     assert planner["chain_fallbacks"] == "0" and planner["published"] == "3", planner
 
 
+def test_the_run_lasts_until_the_last_plan_ends_and_its_rest(run):
+    """The scenario's duration counts each chained jump from the planned touchdown it follows
+    (the library's schedules); the planner's own start times say the same."""
+    *_, (_, last, t_last) = plans_from_bag(run.bag)
+    assert SCENARIO.duration == pytest.approx(t_last + last.t[-1] + SCENARIO.rest, abs=1e-9)
+    assert SCENARIO.duration < SCENARIO.start + 3 * SCENARIO.horizon  # shorter than back to back
+
+
 def test_the_supervisor_starts_each_at_the_measured_touchdown(run, tmp_path):
     (bag,) = review(run.bag, tmp_path, quiet=True).values()
     jumps = bag["jumps"]

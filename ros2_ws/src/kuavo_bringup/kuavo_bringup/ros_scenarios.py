@@ -294,12 +294,12 @@ class JumpGraphScenario:
             planner queues each behind the one executing, so they follow back to back.
         chain: the planner's ``chain_jumps``: each later forward command bounces from the
             landing before it into its launch (continuous jumping) instead of starting from
-            standing after it. ``duration`` stays that of jumps from standing, so the robot
-            stands for the rest.
+            standing after it (:attr:`duration` counts each chained jump from the touchdown
+            it follows).
         keep: the planner's ``keep_jumping``: one command keeps the robot jumping; the runner
             sends /cmd_jump only where ``velocities`` changes, each command in force from the
-            jump it is listed for, and ``~/stop`` after the last jump's plan (``duration``
-            as with ``chain``).
+            jump it is listed for, and ``~/stop`` after the last jump's plan (in-place jumps
+            are queued from standing, forward ones chained as with ``chain``).
         chained_plans: the planner's ``chained_plans`` ("solve": re-solve each chained jump;
             "library": the stored chained entries, no solve).
         start: the first jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
@@ -327,7 +327,36 @@ class JumpGraphScenario:
 
     @property
     def duration(self) -> float:
-        return self.start + len(self.velocities) * self.horizon + self.rest
+        """Sim time of the run [s]: ``start``, the jumps back to back, ``rest``.
+
+        A jump from standing starts when the plan before it ends (``horizon``); a chained one
+        (``chain`` or ``keep``: every forward jump after the first) starts at the planned
+        touchdown of the jump before it, its launch + flight after that jump's start, from the
+        schedule the planner takes for it (:data:`cdm_planner.jumps.LIBRARY`'s entry nearest in
+        velocity, :meth:`~cdm_planner.library.TrajectoryLibrary.nearest`'s rule). The supervisor
+        starts it at the measured touchdown instead, tens of ms either way; ``rest`` covers that.
+        """
+        v = self.velocities
+        chained = [(self.chain or self.keep) and i > 0 and v[i] > 0.0 for i in range(len(v))]
+        t = self.start
+        for i in range(len(v) - 1):
+            t += _touchdown_offset(v[i], chained[i]) if chained[i + 1] else self.horizon
+        return t + self.horizon + self.rest
+
+
+def _touchdown_offset(velocity: float, chained: bool) -> float:
+    """Launch + flight [s] of the library schedule a jump at ``velocity`` [m/s] takes: a chained
+    jump's if ``chained``, else the from-standing jump of its kind (in place for 0)."""
+    from cdm_planner.jumps import LIBRARY
+
+    kind = [
+        spec
+        for spec in LIBRARY
+        if (spec.start_from is not None) == chained
+        and (spec.apex_rise is not None) == (velocity == 0.0 and not chained)
+    ]
+    spec = min(kind, key=lambda spec: abs(spec.takeoff_velocity_x - velocity))
+    return spec.launch_duration + spec.flight_duration
 
 
 def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
