@@ -7,6 +7,8 @@ noise on the same jump landed for seeds 0–7 (README); Case 3 (``test_paper_cas
 noisy test.
 """
 
+import json
+
 import numpy as np
 import pytest
 
@@ -105,6 +107,29 @@ def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):
     assert record.landed and record.no_fall  # the same definition, from the trace
     assert abs(jump["peak_tilt_deg"] - record.peak_tilt) < 0.1, (jump, record)
     assert abs(summary["peak_tilt_deg"] - trace.tilt_deg.max()) < 0.1
+
+
+def test_compare_of_a_bag_with_itself_finds_no_difference(recorded, tmp_path):
+    """``./kuavo compare``: each run's review summary, and the largest difference from the first
+    run over their common stamps, which for the same bag is exactly 0 at every stamp."""
+    from kuavo_bringup.compare import compare, main
+    from kuavo_bringup.review import review
+
+    _, bag = recorded
+    result = compare([bag, bag], tmp_path, labels=["a", "b"], span=(1.3, 1.4), quiet=True)
+    a, b = result["runs"]["a"], result["runs"]["b"]
+    assert a["summary"] == b["summary"] == review(bag, out=tmp_path / "review", quiet=True)[str(bag)]
+    d = b["difference_from_first"]
+    assert d["common_stamps"] == len(recorded[0].t)
+    assert d["torso_pitch_deg"] == d["com_height_m"] == 0.0 and set(d["joints_deg"].values()) == {0.0}
+    assert "difference_from_first" not in a and result["span_s"] == [1.3, 1.4]
+    assert (tmp_path / "compare.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "compare.json").read_text()) == result
+    with pytest.raises(ValueError, match="at least two bags"):
+        compare([bag], tmp_path)
+    with pytest.raises(ValueError, match="distinct labels"):
+        compare([bag, bag], tmp_path)  # both default to the bag's folder name
+    assert main([str(bag), str(tmp_path / "nothing"), "--out", str(tmp_path)]) == 2
 
 
 def test_same_scenario_same_trace():

@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         print(
             "usage: python -m kuavo_bringup.cli "
-            "{demo,bench,review,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
+            "{demo,bench,review,compare,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
             file=sys.stderr,
         )
         return 2
@@ -67,6 +67,10 @@ def main(argv: list[str] | None = None) -> int:
         from kuavo_bringup.review import main as review_main
 
         return review_main(rest)
+    if command == "compare":
+        from kuavo_bringup.compare import main as compare_main
+
+        return compare_main(rest)
     if command == "case1-sweep":
         from kuavo_bringup.case1 import main as case1_main
 

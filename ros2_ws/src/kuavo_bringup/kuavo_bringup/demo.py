@@ -23,9 +23,13 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
    with sensor noise on; ``--paper`` adds Cases 2 and 1 in full (Case 2 lands its eight jumps
    at 0.5, 1.0 and 1.5 m/s and falls in its ninth, the first at 2.0 m/s; Case 1 lands);
    ``--scenarios case2_continuous`` jumps Case 2 continuously (chained jumps: 7 land, README).
+   Case 1 also runs as its baseline, the identical scenario with SRBM-MPC (``case1-srbm/``,
+   :data:`BASELINES`), and ``case1-compare/`` shows both as Fig. 5 does
+   (:mod:`kuavo_bringup.compare`).
 
 Prints progress and a summary table (also ``summary.json``). Exit status 0 only if the
-robot ends standing in 1 and 2 and every jump of 3 and 4 landed.
+robot ends standing in 1 and 2 and every jump of 3 and 4 landed (a baseline's outcome is
+reported, not required).
 """
 
 from __future__ import annotations
@@ -294,13 +298,19 @@ def run_jump_graph_part(part: GraphJumps, out: Path) -> dict:
     }
 
 
-def run_jump_scenario(name: str, out: Path) -> dict:
-    """Part 4: one scenario in-process, recorded and reviewed."""
+BASELINES: dict[str, tuple[str, dict]] = {"case1": ("case1-srbm", {"inertia_model": "srbm"})}
+"""Scenarios the demo also runs as a baseline, (its name, the JumpScenario fields replaced),
+and compares with (:mod:`kuavo_bringup.compare`): Case 1 with the SRBM-MPC of the paper's Fig. 5."""
+
+
+def run_jump_scenario(name: str, out: Path, label: str | None = None, **overrides) -> dict:
+    """Part 4: one scenario in-process (``overrides``: JumpScenario fields), recorded and reviewed."""
     from kuavo_bringup.jump_loop import run_jumps
     from kuavo_bringup.review import review
     from kuavo_bringup.scenarios import load_scenario
 
-    named = load_scenario(name)
+    named = load_scenario(name, **overrides)
+    name = label or name
     print(f"[demo] {name}: {named.description} ({len(named.scenario.jumps)} jump(s), in-process)")
     started = time.perf_counter()
     last = [started]
@@ -332,6 +342,33 @@ def run_jump_scenario(name: str, out: Path) -> dict:
     }
 
 
+def run_baseline(name: str, out: Path) -> dict:
+    """The baseline of scenario ``name`` (:data:`BASELINES`), run beside it and compared with it
+    in ``<name>-compare/``, the scenario's disturbances shaded."""
+    from kuavo_bringup.compare import compare
+    from kuavo_bringup.scenarios import load_scenario
+
+    label, overrides = BASELINES[name]
+    row = run_jump_scenario(name, out / label, label=label, **overrides)
+    row["baseline"] = True
+    disturbances = load_scenario(name).scenario.disturbances
+    span = (
+        (min(d.start_time for d in disturbances), max(d.start_time + d.duration for d in disturbances))
+        if disturbances
+        else None
+    )
+    result = compare(
+        [out / name / "bag", out / label / "bag"], out / f"{name}-compare", labels=[name, label], span=span, quiet=True
+    )
+    d = result["runs"][label]["difference_from_first"]
+    print(
+        f"[demo] {name} against {label}: torso pitch apart by up to {d['torso_pitch_deg']:.1f}° "
+        f"(t = {d['torso_pitch_peak_at_s']:.2f} s), CoM height by {d['com_height_m'] * 100:.1f} cm; "
+        f"{out / f'{name}-compare' / 'compare.png'}"
+    )
+    return row
+
+
 def summary_table(rows: list[dict]) -> str:
     """One line per part: jumps planned / landed (the loop's supervisor), and from the bag's
     review the highest CoM rise and foot clearance of its flights, the distance and peak tilt."""
@@ -350,6 +387,10 @@ def summary_table(rows: list[dict]) -> str:
         distance = sum(j["distance"] for j in flights) if flights else None
         tilt = row["review"]["peak_tilt_deg"] if "review" in row else None
         result = "ok" if row["ok"] else "FAILED" + (f" ({row['fall']})" if row.get("fall") else "")
+        if row.get("baseline"):
+            result = "baseline: " + (
+                "landed" if row["ok"] else "did not land" + (f" ({row['fall']})" if row.get("fall") else "")
+            )
         lines.append(
             f"{row['scenario']:<12} {row.get('planned', 0):>5} {row.get('landed', 0):>6} {num(rise, '.3f'):>12} "
             f"{num(clearance, '.3f'):>13} {num(distance, '+.3f'):>12} {num(tilt, '.1f'):>8}° "
@@ -372,11 +413,13 @@ def run_demo(
             rows.append(run_jump_graph_part(part, out / part.name))
     for name in scenarios:
         rows.append(run_jump_scenario(name, out / name))
+        if name in BASELINES:
+            rows.append(run_baseline(name, out))
     table = summary_table(rows)
     (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n")
     (out / "summary.txt").write_text(table + "\n")
     print(table)
-    ok = all(r["ok"] for r in rows)
+    ok = all(r["ok"] for r in rows if not r.get("baseline"))
     print(
         f"[demo] {'ALL OK' if ok else 'SOME SCENARIOS FAILED'} in {time.perf_counter() - started:.0f} s; "
         f"results in {out}"

@@ -1,6 +1,7 @@
 # Paper Sec. IV, Case 1 (Fig. 5): in-place jump, 20 N·m pitch torque on the torso for 0.1 s
-# at the apex (1.344 s: the undisturbed jump's CoM apex). Run it with --inertia srbm for the
-# baseline; ./kuavo case1-sweep is the Monte Carlo version.
+# at the apex (1.344 s: the undisturbed jump's CoM apex). ./kuavo demo --scenarios case1 also
+# runs it with SRBM-MPC, the baseline (inertia_model: srbm), and compares the two as Fig. 5
+# does (case1-compare/); ./kuavo case1-sweep is the Monte Carlo version.
 description: "Case 1: in-place jump, 20 N·m pitch torque on the torso for 0.1 s at the apex"
 jumps: [in_place]
 first_jump_at: 0.5
