@@ -32,7 +32,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -45,7 +44,7 @@ from cdm_mpc.state_adapter import StateAdapter
 from cdm_planner import phase_codec, reference_codec
 from cdm_planner.kinodynamic import Trajectory
 from kuavo_description.model import load_kuavo
-from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, GraphNode, ReasonLog, diagnostic, run_node
 from kuavo_description.state_codec import PendingTicks, configuration, seconds, stamp_ns
 
 MAX_PENDING = 200
@@ -56,7 +55,7 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-class MpcNode(Node):
+class MpcNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("mpc_node")
         ro = ParameterDescriptor(read_only=True)

@@ -56,7 +56,6 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
@@ -65,7 +64,7 @@ from cdm_planner.joint_torques import inverse_dynamics_torques
 from cdm_planner.kinodynamic import KinodynamicPlanner, PlanningFailed, Trajectory
 from cdm_planner.library import LibraryError, TrajectoryLibrary
 from cdm_planner.online import CommandRejected, OnlinePlanner, place_in_world
-from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, GraphNode, ReasonLog, diagnostic, run_node
 
 CHAINED_PLANS = ("solve", "library")
 
@@ -100,7 +99,7 @@ class _Published:
         return placed_end[0:3], _yaw(*placed_end[3:7])
 
 
-class PlannerNode(Node):
+class PlannerNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("planner_node")
         ro = ParameterDescriptor(read_only=True)

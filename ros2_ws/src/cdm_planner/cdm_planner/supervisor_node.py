@@ -23,19 +23,18 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from cdm_planner import phase_codec, reference_codec
 from cdm_planner.supervisor import JumpSupervisor
 from kuavo_description.contact import CONTACT_FORCE_THRESHOLD, sole_in_contact
-from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, ReasonLog, diagnostic, run_node
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, GraphNode, ReasonLog, diagnostic, run_node
 from kuavo_description.state_codec import StampMatcher, seconds
 
 SOLES = ("l_sole", "r_sole")
 
 
-class SupervisorNode(Node):
+class SupervisorNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("supervisor_node")
         ro = ParameterDescriptor(read_only=True)

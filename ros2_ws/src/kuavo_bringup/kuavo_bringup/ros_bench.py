@@ -32,7 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kuavo_description.ros_common import STREAM_QOS, make_executor, run_node, running
+from kuavo_description.ros_common import STREAM_QOS, GraphNode, make_executor, run_node, running
 
 FAN_OUT = 3
 """Subscriber processes per published topic (``/joint_states`` has four in the graph)."""
@@ -48,7 +48,7 @@ def messages() -> dict[str, object]:
     return {"joint_state": joints, "odometry": Odometry(), "plan": plan}
 
 
-class _Sink(Node):
+class _Sink(GraphNode):
     """Subscribes to every kind of message (and drops them)."""
 
     def __init__(self) -> None:
@@ -57,7 +57,7 @@ class _Sink(Node):
             self.create_subscription(type(msg), f"{PREFIX}/{kind}", lambda _: None, STREAM_QOS)
 
 
-class _Echo(Node):
+class _Echo(GraphNode):
     """Sends each ping back as a pong."""
 
     def __init__(self) -> None:
@@ -93,7 +93,7 @@ def measure(n: int, lifetime: float = 300.0) -> dict[str, np.ndarray]:
     ]
     context = Context()
     rclpy.init(context=context)
-    node = Node("kuavo_bench_publisher", context=context)
+    node = GraphNode("kuavo_bench_publisher", context=context)
     # Single-threaded here, in the caller's process (see GraphRunner); the helpers spin the graph's.
     executor = make_executor(context, kind="single")
     executor.add_node(node)

@@ -27,6 +27,7 @@ from geometry_msgs.msg import Twist, WrenchStamped
 from std_srvs.srv import SetBool, Trigger
 
 from kuavo_bringup.ros_scenarios import DisturbanceSpec, HoldScenario, run_hold_scenario
+from kuavo_description.ros_common import GraphNode
 
 
 def graph_main(argv: list[str]) -> int:
@@ -166,7 +167,7 @@ def cmd_main(argv: list[str]) -> int:
     if not all(math.isfinite(v) for v in values):
         parser.error("values must be finite")
     rclpy.init(domain_id=args.domain_id)
-    node = rclpy.create_node("kuavo_cmd")
+    node = GraphNode("kuavo_cmd")
     try:
         if args.what == "jump":
             msg = Twist()

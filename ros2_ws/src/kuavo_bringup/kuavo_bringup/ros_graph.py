@@ -28,7 +28,7 @@ from typing import TextIO
 import rclpy
 
 from kuavo_description.model import package_share_dir
-from kuavo_description.ros_common import STACK_DUMP_SIGNAL, make_executor
+from kuavo_description.ros_common import STACK_DUMP_SIGNAL, GraphNode, make_executor
 
 
 def install_prefix() -> Path:
@@ -106,7 +106,7 @@ class Graph:
         self._stopping = False
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
-        self.observer = rclpy.create_node("graph_runner", context=self.context)
+        self.observer = GraphNode("graph_runner", context=self.context)
         # Single-threaded: the runner lives in the caller's process (a test, the demo). The events
         # executor clears its subscriptions' callbacks when it shuts down or is collected, at a
         # time the garbage collector sets; after the node was destroyed that touches destroyed

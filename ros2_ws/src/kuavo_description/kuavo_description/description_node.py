@@ -8,16 +8,15 @@ robot_state_publisher does, so late joiners (the bag recorder, viewers) get it.
 from __future__ import annotations
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.node import Node
 from std_msgs.msg import String
 
 from kuavo_description.model import mjcf_path, urdf_path
-from kuavo_description.ros_common import LATCHED_QOS, run_node
+from kuavo_description.ros_common import LATCHED_QOS, GraphNode, run_node
 
 FORMATS = ("urdf", "mjcf")
 
 
-class DescriptionNode(Node):
+class DescriptionNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("description_node")
         self.declare_parameter(

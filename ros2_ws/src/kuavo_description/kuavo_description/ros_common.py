@@ -19,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.context import Context
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -44,6 +45,28 @@ LATCHED_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """/robot_description and other once-published state: late joiners get the last message."""
+
+
+class GraphNode(Node):
+    """The base of this project's nodes: a ``Node`` whose publishers and subscriptions carry no
+    QoS event handlers (unless a caller passes ``event_callbacks``).
+
+    rclpy gives every publisher and subscription two by default (incompatible QoS, incompatible
+    type), each a waitable of the executor. Twice a node of the graph hung at the end of a run
+    inside the events executor, in such a handler's ``__exit__`` (a C call; ``ik_node``, then
+    ``wbc_node``, both stack dumps), deaf to SIGINT and SIGTERM until SIGKILL. Without the
+    handlers the executor has no such waitable. What they reported, a writer whose QoS a reader
+    cannot match, shows in /diagnostics instead: ``publishers:<topic>`` stays 0
+    (:func:`diagnostic`), and the graph runner waits for every expected match.
+    """
+
+    def create_publisher(self, *args, event_callbacks: PublisherEventCallbacks | None = None, **kwargs):
+        quiet = event_callbacks or PublisherEventCallbacks(use_default_callbacks=False)
+        return super().create_publisher(*args, event_callbacks=quiet, **kwargs)
+
+    def create_subscription(self, *args, event_callbacks: SubscriptionEventCallbacks | None = None, **kwargs):
+        quiet = event_callbacks or SubscriptionEventCallbacks(use_default_callbacks=False)
+        return super().create_subscription(*args, event_callbacks=quiet, **kwargs)
 
 
 def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:

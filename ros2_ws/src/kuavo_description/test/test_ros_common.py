@@ -169,3 +169,30 @@ def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
         proc.kill()
     assert proc.returncode == 0
     assert out.startswith("exit after")
+
+
+def test_graph_nodes_give_their_topics_no_qos_event_handlers():
+    """``GraphNode``: no event handler, so no waitable, per publisher or subscription (rclpy's
+    default gives each two); a caller's own event callbacks are still honoured."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    from kuavo_description.ros_common import STREAM_QOS, GraphNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=random.randint(100, 200))
+    try:
+        plain, graph = Node("plain", context=context), GraphNode("graph", context=context)
+        for node in (plain, graph):
+            node.create_publisher(String, "/a", STREAM_QOS)
+            node.create_subscription(String, "/b", lambda _m: None, STREAM_QOS)
+        # incompatible QoS and type per endpoint: these two and the node's own /parameter_events writer
+        assert len(list(plain.waitables)) == 6
+        assert list(graph.waitables) == []  # its /parameter_events writer included
+        graph.create_subscription(
+            String, "/c", lambda _m: None, STREAM_QOS, event_callbacks=SubscriptionEventCallbacks(matched=print)
+        )
+        assert len(list(graph.waitables)) == 3  # matched, and the two defaults it did not switch off
+    finally:
+        rclpy.shutdown(context=context)

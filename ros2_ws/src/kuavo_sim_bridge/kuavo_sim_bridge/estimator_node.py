@@ -14,11 +14,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from kuavo_description.contact import sole_in_contact
-from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
+from kuavo_description.ros_common import STREAM_QOS, GraphNode, ReasonLog, declare_config, diagnostic, run_node
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
 
@@ -27,7 +26,7 @@ INPUTS = ("joints", "imu", *SOLES)
 MAX_PENDING = 50
 
 
-class EstimatorNode(Node):
+class EstimatorNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("estimator_node")
         ro = ParameterDescriptor(read_only=True)

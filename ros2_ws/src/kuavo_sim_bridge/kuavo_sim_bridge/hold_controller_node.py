@@ -9,18 +9,17 @@ safe mode other controllers fall back to. Each command carries the stamp of the
 from __future__ import annotations
 
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kuavo_description.model import load_kuavo
-from kuavo_description.ros_common import STREAM_QOS, ReasonLog, run_node
+from kuavo_description.ros_common import STREAM_QOS, GraphNode, ReasonLog, run_node
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.hold_controller import HoldGains, JointPdHold
 
 JOINT_TYPES = ("hip_yaw", "hip_roll", "hip_pitch", "knee_pitch", "ankle_pitch")
 
 
-class HoldControllerNode(Node):
+class HoldControllerNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("hold_controller_node")
         kuavo = load_kuavo()

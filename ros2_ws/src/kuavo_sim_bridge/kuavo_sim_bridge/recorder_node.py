@@ -34,12 +34,11 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import Executor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, diagnostic, run_node, running
+from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, GraphNode, diagnostic, run_node, running
 from kuavo_sim_bridge.bag_format import offered_qos
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
@@ -52,7 +51,7 @@ def message_class(type_name: str) -> type:
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-class RecorderNode(Node):
+class RecorderNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("recorder_node")
         ro = ParameterDescriptor(read_only=True)

@@ -31,7 +31,6 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import Executor
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
@@ -40,6 +39,7 @@ from std_srvs.srv import SetBool, Trigger
 from kuavo_description.ros_common import (
     LATCHED_QOS,
     STREAM_QOS,
+    GraphNode,
     ReasonLog,
     declare_config,
     diagnostic,
@@ -54,7 +54,7 @@ MODES = ("lockstep", "realtime")
 SOLES = ("l_sole", "r_sole")
 
 
-class SimNode(Node):
+class SimNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("sim_node")
         ro = ParameterDescriptor(read_only=True)

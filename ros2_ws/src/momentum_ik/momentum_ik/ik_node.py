@@ -29,13 +29,12 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from cdm_planner import phase_codec, reference_codec
 from kuavo_description.model import load_kuavo
-from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
+from kuavo_description.ros_common import STREAM_QOS, GraphNode, ReasonLog, declare_config, diagnostic, run_node
 from kuavo_description.state_codec import PendingTicks, StateRejected, configuration, seconds
 from kuavo_description.typed_config import ConfigError
 from momentum_ik import ik_codec
@@ -49,7 +48,7 @@ MAX_PLANS = 50
 MAX_PHASES = 400
 
 
-class IkNode(Node):
+class IkNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("ik_node")
         ro = ParameterDescriptor(read_only=True)

@@ -25,11 +25,10 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from kuavo_description.model import load_kuavo
-from kuavo_description.ros_common import STREAM_QOS, ReasonLog, declare_config, diagnostic, run_node
+from kuavo_description.ros_common import STREAM_QOS, GraphNode, ReasonLog, declare_config, diagnostic, run_node
 from kuavo_description.state_codec import PendingTicks, StateRejected, configuration, seconds, stamp_ns
 from momentum_ik import ik_codec
 from momentum_ik.config import WbcConfig
@@ -38,7 +37,7 @@ from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController
 MAX_REFERENCES = 100
 
 
-class WbcNode(Node):
+class WbcNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("wbc_node")
         ro = ParameterDescriptor(read_only=True)
