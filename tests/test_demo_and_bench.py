@@ -65,7 +65,8 @@ def test_demo_program(tmp_path):
     assert list(rows) == ["drop", "stand-graph", "case3-graph", "case2-graph", "case1-graph", "case3"]
     assert all(r["ok"] for r in rows.values()), [name for name, r in rows.items() if not r["ok"]]
     jumps = rows["case3"]["review"]["jumps"]
-    assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.07 for j in jumps), jumps
+    # in_place_0.2's three jumps (review, this round: CoM rise 0.184-0.187 m)
+    assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.15 for j in jumps), jumps
     # the shortened Case 2 goes forward continuously from two commands: 0.5 m/s keeps it jumping,
     # 1.0 m/s from the third jump, each later jump chained to the landing before it, 0.07-0.16 m/s
     # short at takeoff in-process
@@ -132,7 +133,7 @@ def test_scenario_files_load_and_typos_are_errors(tmp_path):
     case2 = load_scenario("case2").scenario
     assert len(case2.jumps) >= 10 and case2.noise  # at least 10 consecutive jumps
     case3 = load_scenario("case3").scenario
-    assert case3.jumps == ("in_place",) * 3 and case3.noise
+    assert case3.jumps == ("in_place_0.2",) * 3 and case3.noise
     bad = tmp_path / "bad.yaml"
     bad.write_text("jumps: [in_place]\nnosie: true\n")
     with pytest.raises(ConfigError, match="nosie"):

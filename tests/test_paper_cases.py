@@ -26,19 +26,23 @@ def case3():
 
 
 def test_case3_three_noisy_in_place_jumps_all_land(case3):
-    """Fig. 8: three consecutive in-place jumps with sensor noise on (seed 0)."""
+    """Fig. 8: three consecutive in-place jumps with sensor noise on (seed 0), the library's
+    in_place_0.2 (0.20 m ballistic CoM apex rise, 0.4 s of flight; Fig. 8: ≈ 0.28 m)."""
+    from cdm_planner.library import TrajectoryLibrary
+    from kuavo_description.model import tilt_deg
+
     assert len(case3.jumps) == 3 and not case3.fallen
     for jump in case3.jumps:
         assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
         assert (
-            jump.com_apex - jump.com_height_before > 0.07
-        )  # CoM rise, measured 0.089–0.096 m over seeds 0–11 (plan 0.101 m)
-        assert jump.foot_clearance > 0.05  # measured 0.114–0.123 m (seeds 0–11)
-        assert abs(jump.distance) < 0.05  # in place (measured −0.005 to −0.018 m, seeds 0–11)
-    # measured 7.4–7.9° over seeds 0–11, the launches' (4.8–7.9° from takeoff on; 6.6–10.3° with
-    # the IK's landing gain k_R_landing at 1, 11–15° before the torso led the landing and the
-    # in-place flight, 21–24° before the level-torso plans)
-    assert case3.tilt_deg.max() < 12.0
+            jump.com_apex - jump.com_height_before > 0.15
+        )  # CoM rise, measured 0.178–0.194 m over seeds 0–11 (plan 0.202 m; in_place: 0.089–0.096 m)
+        assert jump.foot_clearance > 0.15  # measured 0.200–0.237 m (seeds 0–11; in_place: 0.114–0.123 m)
+        assert abs(jump.distance) < 0.05  # in place (measured −0.022 to −0.039 m, seeds 0–11)
+    # The largest tilt is the launches' lean, below the plan's own (13.2°): measured 11.9–12.4°
+    # over seeds 0–11 (7.3–12.4° from takeoff on). With in_place (plan 8.8°) it was 7.4–7.9°.
+    plan = TrajectoryLibrary.load().trajectory(case3.jumps[0].name)
+    assert case3.tilt_deg.max() < tilt_deg(plan.q[:, 3:7]).max()
     assert standing_still(case3)
 
 

@@ -98,6 +98,11 @@ class JumpSpec:
 
 
 IN_PLACE = JumpSpec("in_place", takeoff_velocity_x=0.0, apex_rise=0.10, flight_duration=0.3)
+# Case 3's jump (Fig. 8: ≈ 0.28 m on hardware). The apex rise and the flight time are one
+# ballistic pair (rise = g T² / 8: 0.10 m ↔ 0.29 s, 0.20 m ↔ 0.40 s); with the flight held at
+# 0.3 s, 0.12 and 0.18 m were infeasible. The in-place command (/cmd_jump 0) keeps ``in_place``,
+# the first in-place entry (Case 1's jump).
+IN_PLACE_HIGH = JumpSpec("in_place_0.2", takeoff_velocity_x=0.0, apex_rise=0.20, flight_duration=0.4)
 FORWARD = (
     *(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5)),
     # With the 0.3 s flight and the orientation cost alone, the 2.0 m/s plan pitched the torso
@@ -135,4 +140,4 @@ CHAINED = (
     _chained("chained_2.0", 2.0, "forward_1.5"),
     _chained("chained_1.5_after_2.0", 1.5, "chained_2.0"),
 )
-LIBRARY = (IN_PLACE, *FORWARD, *CHAINED)
+LIBRARY = (IN_PLACE, IN_PLACE_HIGH, *FORWARD, *CHAINED)

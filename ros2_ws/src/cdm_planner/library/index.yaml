@@ -85,6 +85,71 @@ entries:
     flight_distance: 3.0e-06
     final_x: -0.000377
 - spec:
+    name: in_place_0.2
+    takeoff_velocity_x: 0.0
+    apex_rise: 0.2
+    launch_duration: 0.7
+    flight_duration: 0.4
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: null
+    sagittal: false
+    start_from: null
+  file: in_place_0.2.npz
+  sha256: 750c0308205c3f7361e1c84f29ac1660c071dfa6803163820d0b16ac77e313f2
+  solver:
+    status: Solve_Succeeded
+    iterations: 15
+    wall_time_s: 20.416
+    cost: 842.2120444836215
+  torque_peak_ratio:
+    l_hip_yaw: 0.0
+    l_hip_roll: 0.0
+    l_hip_pitch: 0.3071
+    l_knee_pitch: 0.6471
+    l_ankle_pitch: 0.0957
+    r_hip_yaw: 0.0
+    r_hip_roll: 0.0
+    r_hip_pitch: 0.3071
+    r_knee_pitch: 0.6471
+    r_ankle_pitch: 0.0957
+  verification:
+    linear_dynamics: 2.27e-13
+    angular_dynamics: 1.6e-11
+    integration: 2.0e-13
+    configuration: 3.83e-11
+    momentum: 1.15e-11
+    com: 1.62e-12
+    contact_points: 2.18e-11
+    stance_slip: 1.1e-11
+    flight_force: 8.89e-11
+    pyramid: 0.0
+    friction: 4.37e-11
+    beta_negative: 2.84e-11
+    force_limit: -1770.0
+    xi_margin: -0.0554
+    joint_limit: -0.149
+    torque_ratio: 0.647
+    quaternion_norm: 1.79e-12
+    tilt: 13.2
+    takeoff_velocity_error: 1.79e-14
+    apex_rise_error: 5.29e-12
+  base_wrench_max:
+  - 512.231
+  - 0.0
+  - 411.088
+  - 0.0
+  - 29.271
+  - 0.0
+  targets:
+    takeoff_velocity_x: -0.0
+    takeoff_velocity_z: 1.965064
+    apex_rise: 0.2
+    peak_com_rise: 0.202314
+    foot_clearance: 0.171178
+    flight_distance: -3.5e-05
+    final_x: -0.001365
+- spec:
     name: forward_0.5
     takeoff_velocity_x: 0.5
     apex_rise: null

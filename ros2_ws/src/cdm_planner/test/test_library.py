@@ -218,7 +218,7 @@ def test_a_missing_library_says_how_to_make_one(tmp_path):
 def test_nearest_entry_is_of_the_same_kind(library):
     import dataclasses
 
-    forward = LIBRARY[1]
+    forward = next(s for s in LIBRARY if s.name == "forward_0.5")
     assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=1.3)).spec.name == "forward_1.5"
     assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=0.1)).spec.name == "forward_0.5"
     assert library.nearest(LIBRARY[0]).spec.name == LIBRARY[0].name
