@@ -147,6 +147,49 @@ def test_same_scenario_same_trace():
     np.testing.assert_allclose(a.p_W_com, b.p_W_com, atol=1e-5, rtol=0)
 
 
+TRACE_IN_A_FRESH_PROCESS = """
+import hashlib, json, sys
+import numpy as np
+heap = [np.zeros(int(sys.argv[1]) + k) for k in range(50)]  # a different heap in each process
+import dataclasses
+from kuavo_bringup.jump_loop import run_jumps
+from kuavo_bringup.scenarios import load_scenario
+from kuavo_description import proxqp_portable
+trace = run_jumps(dataclasses.replace(load_scenario("case2").scenario, duration=4.5))
+digest = hashlib.sha256(trace.p_W_com.tobytes() + trace.tau.tobytes()).hexdigest()
+print(json.dumps({"build": proxqp_portable.BUILD, "trace": digest}))
+"""
+
+
+def test_the_trace_does_not_depend_on_the_process():
+    """Three processes, each with its own hash seed and heap, run Case 2's first two jumps (noise
+    on) to the same trace, bit for bit. With proxsuite's AVX-512 build (what it picks on this
+    CPU) two such processes went apart in the last bits at the first WBC tick of the second
+    jump's landing, on identical inputs, and Case 2's eighth jump then travelled 0.629 or
+    0.6545 m (:mod:`kuavo_description.proxqp_portable`)."""
+    import os
+    import subprocess
+    import sys
+    from concurrent.futures import ThreadPoolExecutor
+
+    def run(n: int) -> dict:
+        env = {**os.environ, "PYTHONHASHSEED": str(n)}
+        out = subprocess.run(
+            [sys.executable, "-c", TRACE_IN_A_FRESH_PROCESS, str(n)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert out.returncode == 0, out.stderr[-2000:]
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(run, (1, 3, 7)))
+    assert {r["build"] for r in results} == {"proxsuite.proxsuite_pywrap"}
+    assert len({r["trace"] for r in results}) == 1, results
+
+
 def test_case1_sweep_smoke(tmp_path):
     """The Monte Carlo command end to end on one draw (the full sweep is ./kuavo case1-sweep)."""
     from kuavo_bringup.case1 import REFERENCE_APEX, draw, main

@@ -4,10 +4,10 @@ import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
-import proxsuite
 import pytest
 
 from cdm_mpc.box_riccati import BoxRiccati
+from kuavo_description.proxqp_portable import proxsuite  # the build the WBC uses, in one pytest process
 
 
 def random_lq(rng, N=8, nx=5, nu=4, box=0.3, pinned=()):

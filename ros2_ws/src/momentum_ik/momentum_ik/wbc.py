@@ -52,9 +52,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import proxsuite
 
 from kuavo_description.model import KuavoModel
+from kuavo_description.proxqp_portable import proxsuite  # the portable build: traces independent of the heap
 from momentum_ik.config import WbcConfig
 from momentum_ik.kinematics import FEET, ROWS_PER_FOOT, WholeBodyKinematics, independent_point_rows
 
