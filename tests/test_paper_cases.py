@@ -36,11 +36,12 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
         assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
         assert (
             jump.com_apex - jump.com_height_before > 0.15
-        )  # CoM rise, measured 0.178–0.194 m over seeds 0–11 (plan 0.202 m; in_place: 0.089–0.096 m)
-        assert jump.foot_clearance > 0.15  # measured 0.200–0.237 m (seeds 0–11; in_place: 0.114–0.123 m)
-        assert abs(jump.distance) < 0.05  # in place (measured −0.022 to −0.039 m, seeds 0–11)
-    # The largest tilt is the launches' lean, below the plan's own (13.2°): measured 11.9–12.4°
-    # over seeds 0–11 (7.3–12.4° from takeoff on). With in_place (plan 8.8°) it was 7.4–7.9°.
+        )  # CoM rise, measured 0.178–0.193 m over seeds 0–11 (plan 0.202 m; in_place: 0.089–0.096 m)
+        assert jump.foot_clearance > 0.15  # measured 0.201–0.230 m (seeds 0–11; in_place: 0.114–0.123 m)
+        assert abs(jump.distance) < 0.05  # in place (measured −0.021 to −0.040 m, seeds 0–11)
+    # The largest tilt is the launches' lean, below the plan's own (13.2°): measured 11.9–13.0°
+    # over seeds 0–11, 12.0° for seed 0 (7.1–13.0° from takeoff on). With in_place (plan 8.8°)
+    # it was 7.4–7.9°.
     plan = TrajectoryLibrary.load().trajectory(case3.jumps[0].name)
     assert case3.tilt_deg.max() < tilt_deg(plan.q[:, 3:7]).max()
     assert standing_still(case3)
@@ -98,9 +99,10 @@ def test_case2_lands_the_jumps_at_0_5_1_0_and_1_5_m_per_s(case2):
     assert len(case2.jumps) >= 9
     for jump, name in zip(case2.jumps[:8], commands, strict=True):
         plan = library.trajectory(name)
-        # measured peak tilts 10–16° at 0.5 and 1.0 m/s and 17–23° at 1.5 m/s (seeds 0–3)
+        # measured peak tilts 10–15° at 0.5 and 1.0 m/s and 17–25° at 1.5 m/s (seeds 0–3)
         assert jump.landed and jump.peak_tilt < 26.0, (name, jump.peak_tilt)
-        # measured 0.22–0.24 / 0.45–0.46 / 0.65–0.66 m of the plans' 0.246 / 0.495 / 0.746 m (seed 0)
+        # measured 0.22–0.24 / 0.45–0.47 / 0.64–0.67 m of the plans' 0.246 / 0.495 / 0.746 m (seed 0;
+        # the second 1.5 m/s jump 0.631–0.660 m over seeds 0–3)
         assert jump.distance > 0.85 * (plan.r[-1, 0] - plan.r[0, 0]), (name, jump.distance)
 
 
