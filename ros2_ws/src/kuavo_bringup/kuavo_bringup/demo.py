@@ -386,11 +386,11 @@ def summary_table(rows: list[dict]) -> str:
         clearance = max((j["foot_clearance"] for j in flights), default=None)
         distance = sum(j["distance"] for j in flights) if flights else None
         tilt = row["review"]["peak_tilt_deg"] if "review" in row else None
-        result = "ok" if row["ok"] else "FAILED" + (f" ({row['fall']})" if row.get("fall") else "")
+        fall = f" ({row['fall']})" if row.get("fall") else ""
         if row.get("baseline"):
-            result = "baseline: " + (
-                "landed" if row["ok"] else "did not land" + (f" ({row['fall']})" if row.get("fall") else "")
-            )
+            result = "baseline: " + ("landed" if row["ok"] else "did not land" + fall)
+        else:
+            result = "ok" if row["ok"] else "FAILED" + fall
         lines.append(
             f"{row['scenario']:<12} {row.get('planned', 0):>5} {row.get('landed', 0):>6} {num(rise, '.3f'):>12} "
             f"{num(clearance, '.3f'):>13} {num(distance, '+.3f'):>12} {num(tilt, '.1f'):>8}° "
