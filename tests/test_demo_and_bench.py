@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from kuavo_bringup.demo import run_drop
+from kuavo_bringup.graph_compare import plans_from_bag
 
 from workspace import REPO_ROOT
 
@@ -65,8 +66,13 @@ def test_demo_program(tmp_path):
     assert list(rows) == ["drop", "stand-graph", "case3-graph", "case2-graph", "case1-graph", "case3"]
     assert all(r["ok"] for r in rows.values()), [name for name, r in rows.items() if not r["ok"]]
     jumps = rows["case3"]["review"]["jumps"]
-    # in_place_0.2's three jumps (review, this round: CoM rise 0.184-0.187 m)
+    # in_place_0.2's three jumps (review, this round: CoM rise 0.184-0.187 m); through the graph
+    # the same jump from /cmd_jump linear.z = 0.2
     assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.15 for j in jumps), jumps
+    jumps = rows["case3-graph"]["review"]["jumps"]
+    assert len(jumps) == 3 and all(j["landed"] and j["com_rise"] > 0.15 for j in jumps), jumps
+    plans = [name for name, _, _ in plans_from_bag(run / "case3-graph" / "bag")]
+    assert plans == ["in_place_0.2"] * 3, plans
     # the shortened Case 2 goes forward continuously from two commands: 0.5 m/s keeps it jumping,
     # 1.0 m/s from the third jump, each later jump chained to the landing before it, 0.07-0.16 m/s
     # short at takeoff in-process

@@ -30,6 +30,14 @@ def run(tmp_path_factory):
     return run_jump_graph(JumpGraphScenario(), out)
 
 
+def test_an_in_place_jump_lasts_its_apex_rise_s_flight():
+    """A forward jump chained after an in-place one starts at its planned touchdown, which the
+    in-place command's apex rise moves: in_place 0.7 + 0.3 s, in_place_0.2 0.7 + 0.4 s."""
+    for rise, touchdown in ((0.0, 1.0), (0.1, 1.0), (0.2, 1.1), (0.15, 1.05)):
+        s = JumpGraphScenario(velocities=(0.0, 0.5), chain=True, apex_rise=rise)
+        assert s.duration == pytest.approx(s.start + touchdown + s.horizon + s.rest, abs=1e-9), rise
+
+
 def test_every_stage_answers_every_tick(run):
     assert run.exit_codes == {n: 0 for n in run.exit_codes}, run.output
     s = run.sim_summary

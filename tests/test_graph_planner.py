@@ -47,6 +47,9 @@ def test_planner_node_publishes_a_plan_for_a_valid_command_only():
         nan = Twist()
         nan.linear.x = float("nan")
         cmd.publish(nan)  # non-finite: refused
+        high = Twist()
+        high.linear.z = 0.3
+        cmd.publish(high)  # an apex rise above the library's in-place jumps: refused
         publish_odom()
         graph.spin(1.0)
         good = Twist()
@@ -69,9 +72,10 @@ def test_planner_node_publishes_a_plan_for_a_valid_command_only():
     assert trajectory.rho[0, :, 1].mean() == pytest.approx(2.0, abs=0.01)
     assert paths and len(paths[-1].poses) == len(trajectory.t)
     last = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
-    assert last["rejected"] == "2" and last["published"] == "1" and last["failed"] == "0", last
+    assert last["rejected"] == "3" and last["published"] == "1" and last["failed"] == "0", last
     assert "outside the supported range" in "\n".join(graph.output["planner_node"])
     assert "non-finite" in "\n".join(graph.output["planner_node"])
+    assert "outside the library's in-place range [0.1, 0.2] m" in "\n".join(graph.output["planner_node"])
 
 
 def test_with_chain_jumps_a_command_during_a_flight_starts_at_its_touchdown():

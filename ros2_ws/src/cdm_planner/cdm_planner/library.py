@@ -24,6 +24,7 @@ import dataclasses
 import hashlib
 import json
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -210,15 +211,26 @@ class TrajectoryLibrary:
         return self._cache[name]
 
     def nearest(self, spec: JumpSpec) -> LibraryEntry:
-        """The entry with the same kind of jump (apex target or not) and the closest takeoff velocity."""
-        same_kind = [
-            e
-            for e in self.entries
-            if (e.spec.apex_rise is None) == (spec.apex_rise is None) and e.spec.start_from == spec.start_from
-        ]
-        if not same_kind:
-            raise LibraryError(f"the library has no entry of the kind of {spec.name}")
-        return min(same_kind, key=lambda e: abs(e.spec.takeoff_velocity_x - spec.takeoff_velocity_x))
+        """The entry of :func:`nearest_spec` among the library's."""
+        return self.entry(nearest_spec([e.spec for e in self.entries], spec).name)
+
+
+def nearest_spec(specs: Sequence[JumpSpec], spec: JumpSpec) -> JumpSpec:
+    """The one of ``specs`` with the same kind of jump as ``spec`` (apex target or not, the same
+    ``start_from``) and the closest takeoff velocity, then the closest apex rise (ties: the
+    first listed). Raises :class:`LibraryError` if none is of that kind."""
+    same_kind = [
+        s for s in specs if (s.apex_rise is None) == (spec.apex_rise is None) and s.start_from == spec.start_from
+    ]
+    if not same_kind:
+        raise LibraryError(f"the library has no entry of the kind of {spec.name}")
+    return min(
+        same_kind,
+        key=lambda s: (
+            abs(s.takeoff_velocity_x - spec.takeoff_velocity_x),
+            abs((s.apex_rise or 0.0) - (spec.apex_rise or 0.0)),
+        ),
+    )
 
 
 def generate(

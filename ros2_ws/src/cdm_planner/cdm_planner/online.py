@@ -1,9 +1,9 @@
 """Run-time planning (Sec. IV-C): a commanded jump velocity → a re-solved Eq. (7) plan, placed where the robot stands.
 
 ROS-free. The commanded takeoff velocity picks the library entry of the same
-kind (v_x = 0: the in-place jump; 0 < v_x ≤ 2 m/s: the forward jumps) nearest
-in velocity; its primal and dual solution warm-start IPOPT on the NLP of the
-commanded velocity. The result is in the jump frame (standing at the origin,
+kind (v_x = 0: the in-place jumps; 0 < v_x ≤ 2 m/s: the forward jumps) nearest
+in velocity (in place: in CoM apex rise); its primal and dual solution warm-start IPOPT on
+the NLP of the command. The result is in the jump frame (standing at the origin,
 facing +x) and :func:`place_in_world` moves it to the estimated base pose.
 
 :meth:`OnlinePlanner.plan_chained` solves a command from the touchdown of a plan instead
@@ -12,19 +12,23 @@ facing +x) and :func:`place_in_world` moves it to the estimated base pose.
 there is no time to solve.
 
 Supported commands: v_x ∈ [0, 2] m/s forward (the span of Case 2's library),
-v_y = 0 (the library has no sideways jumps). Anything else, or a non-finite
-value, raises :class:`CommandRejected` with the reason.
+v_y = 0 (the library has no sideways jumps), and for an in-place jump an apex rise
+within the span of the library's in-place entries (0.10–0.20 m; 0: the first in-place
+entry, ``in_place``). Anything else, or a non-finite value, raises
+:class:`CommandRejected` with the reason.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from cdm_planner.jumps import JumpSpec
 from cdm_planner.kinodynamic import (
+    GRAVITY,
     KinodynamicPlanner,
     PlanningFailed,
     Trajectory,
@@ -32,7 +36,7 @@ from cdm_planner.kinodynamic import (
     quat_mul_xyzw,
     solve_chained,
 )
-from cdm_planner.library import LibraryEntry, TrajectoryLibrary
+from cdm_planner.library import LibraryEntry, TrajectoryLibrary, nearest_spec
 
 MAX_FORWARD_VELOCITY = 2.0  # [m/s] fastest library entry (Case 2)
 
@@ -41,10 +45,23 @@ class CommandRejected(ValueError):
     """A jump command outside what the planner supports; the message says which limit."""
 
 
-def validate_command(velocity_x: float, velocity_y: float = 0.0, max_velocity: float = MAX_FORWARD_VELOCITY) -> None:
-    """Raise :class:`CommandRejected` unless 0 ≤ v_x ≤ ``max_velocity`` and v_y = 0 (finite)."""
+def validate_command(
+    velocity_x: float, velocity_y: float = 0.0, max_velocity: float = MAX_FORWARD_VELOCITY, apex_rise: float = 0.0
+) -> None:
+    """Raise :class:`CommandRejected` unless 0 ≤ v_x ≤ ``max_velocity``, v_y = 0 and the apex
+    rise is 0 or (in place) positive, all finite. The apex rise's range is the library's: see
+    :meth:`OnlinePlanner.spec_for`."""
     if not (math.isfinite(velocity_x) and math.isfinite(velocity_y)):
         raise CommandRejected(f"non-finite jump velocity ({velocity_x}, {velocity_y}) m/s")
+    if not math.isfinite(apex_rise):
+        raise CommandRejected(f"non-finite apex rise {apex_rise} m")
+    if apex_rise != 0.0 and velocity_x != 0.0:
+        raise CommandRejected(
+            f"an apex rise ({apex_rise} m) is an in-place jump's target; a forward jump's apex is free, "
+            "so linear.z must be 0 with linear.x > 0"
+        )
+    if apex_rise < 0.0:
+        raise CommandRejected(f"apex rise {apex_rise} m must be positive (0: the default in-place jump)")
     if velocity_y != 0.0:
         raise CommandRejected(f"sideways jumps are not supported: linear.y = {velocity_y} m/s must be 0")
     if not 0.0 <= velocity_x <= max_velocity:
@@ -52,6 +69,59 @@ def validate_command(velocity_x: float, velocity_y: float = 0.0, max_velocity: f
             f"jump velocity {velocity_x} m/s outside the supported range [0, {max_velocity}] m/s "
             "(0: in place, > 0: forward)"
         )
+
+
+def ballistic_flight_duration(apex_rise: float, dt: float) -> float:
+    """The flight [s] whose ballistic CoM arc rises ``apex_rise`` [m], to the knot spacing ``dt``:
+    rise = g T² / 8 (0.10 m: 0.3 s, 0.15 m: 0.35 s, 0.20 m: 0.4 s, the library's pairs).
+
+    The apex is measured from standing, the arc from the takeoff, a few cm higher: the rounding
+    to the knot takes up the difference at the library's heights."""
+    return round(math.sqrt(8.0 * apex_rise / GRAVITY) / dt) * dt
+
+
+def in_place_specs(specs: Sequence[JumpSpec]) -> list[JumpSpec]:
+    """The jumps from standing with an apex target, in their order."""
+    return [s for s in specs if s.apex_rise is not None and s.start_from is None]
+
+
+def command_spec(
+    specs: Sequence[JumpSpec],
+    velocity_x: float,
+    velocity_y: float = 0.0,
+    apex_rise: float = 0.0,
+    max_velocity: float = MAX_FORWARD_VELOCITY,
+) -> JumpSpec:
+    """The jump a command asks for, from the library's ``specs`` (raises :class:`CommandRejected`).
+
+    Forward (v_x > 0): the nearest forward jump from standing, at the commanded velocity.
+    In place (v_x = 0): ``apex_rise`` 0 is the first in-place entry (``in_place``); a rise
+    within the in-place entries' span is the nearest of them with that target and its
+    ballistic flight (:func:`ballistic_flight_duration`), the entry itself at its own rise.
+    Outside that span the planner has no seed known to converge, so the command is rejected.
+    """
+    validate_command(velocity_x, velocity_y, max_velocity, apex_rise)
+    if velocity_x > 0.0:
+        template = nearest_spec(specs, JumpSpec("command", takeoff_velocity_x=velocity_x))
+        return dataclasses.replace(template, name=f"forward_{velocity_x:.3f}", takeoff_velocity_x=velocity_x)
+    in_place = in_place_specs(specs)
+    if apex_rise == 0.0:
+        return in_place[0]
+    low, high = min(s.apex_rise for s in in_place), max(s.apex_rise for s in in_place)
+    if not low - 1e-9 <= apex_rise <= high + 1e-9:
+        raise CommandRejected(
+            f"apex rise {apex_rise} m outside the library's in-place range [{low:g}, {high:g}] m "
+            f"(0: {in_place[0].name}, {in_place[0].apex_rise:g} m)"
+        )
+    template = nearest_spec(in_place, JumpSpec("command", apex_rise=apex_rise))
+    if abs(template.apex_rise - apex_rise) <= 1e-9:
+        return template
+    return dataclasses.replace(
+        template,
+        name=f"in_place_{apex_rise:.3f}",
+        apex_rise=apex_rise,
+        flight_duration=ballistic_flight_duration(apex_rise, template.dt),
+    )
 
 
 def _yaw_rotation(yaw: float) -> np.ndarray:
@@ -104,39 +174,46 @@ class OnlinePlanner:
         self.library = library
         self.planner = planner or KinodynamicPlanner()
         self.max_velocity = max_velocity
-        forward = [e for e in library.entries if e.spec.apex_rise is None]
-        in_place = [e for e in library.entries if e.spec.apex_rise is not None]
-        if not forward or not in_place:
+        self.specs = tuple(e.spec for e in library.entries)
+        if not any(s.apex_rise is None for s in self.specs) or not in_place_specs(self.specs):
             raise ValueError(f"the library needs an in-place and a forward entry; it has {library.names}")
-        self._in_place = in_place[0].spec
+        self._in_place = in_place_specs(self.specs)[0]
 
-    def spec_for(self, velocity_x: float, velocity_y: float = 0.0) -> JumpSpec:
-        """The jump to solve for a command (raises :class:`CommandRejected`)."""
-        validate_command(velocity_x, velocity_y, self.max_velocity)
-        if velocity_x == 0.0:
-            return self._in_place
-        template = self.library.nearest(JumpSpec("command", takeoff_velocity_x=velocity_x)).spec
-        return dataclasses.replace(template, name=f"forward_{velocity_x:.3f}", takeoff_velocity_x=velocity_x)
+    def spec_for(self, velocity_x: float, velocity_y: float = 0.0, apex_rise: float = 0.0) -> JumpSpec:
+        """The jump to solve for a command (:func:`command_spec` among the library's entries)."""
+        return command_spec(self.specs, velocity_x, velocity_y, apex_rise, self.max_velocity)
 
-    def plan(self, velocity_x: float, velocity_y: float = 0.0) -> Trajectory:
-        """Solve the commanded jump from the nearest library entry.
+    def plan(self, velocity_x: float, velocity_y: float = 0.0, apex_rise: float = 0.0) -> Trajectory:
+        """Solve the commanded jump (:meth:`spec_for`) from the nearest library entry.
+
+        A forward command, or an in-place one at an entry's own rise, warm-starts IPOPT from
+        the entry's primal and dual values. An in-place command at another rise seeds a cold
+        solve with the entry's primal values only: from the entry's multipliers the warm start
+        did not converge in its 100 iterations at 0.12, 0.15 or 0.18 m, the primal seed takes
+        9–19. Either way IPOPT's own initialisation is the fallback.
 
         Raises:
             CommandRejected: the command is outside the supported range.
             cdm_planner.kinodynamic.PlanningFailed: IPOPT converged neither from the library entry
                 nor from its own initialisation (standing still at q*).
         """
-        spec = self.spec_for(velocity_x, velocity_y)
+        spec = self.spec_for(velocity_x, velocity_y, apex_rise)
         entry = self.library.nearest(spec)
+        seed = self.library.trajectory(entry.spec.name)
+        new_apex = spec.apex_rise is not None and spec.apex_rise != entry.spec.apex_rise
         try:
-            trajectory = self.planner.solve(spec, initial_guess=self.library.trajectory(entry.spec.name))
-        except PlanningFailed as warm_failure:
-            # A warm start can fail where IPOPT's own initialisation does not: try that before giving up.
+            if new_apex:
+                trajectory = self.planner.solve(spec, initial_guess=seed, cold=True)
+            else:
+                trajectory = self.planner.solve(spec, initial_guess=seed)
+        except PlanningFailed as seeded_failure:
+            # A seeded start can fail where IPOPT's own initialisation does not: try that before giving up.
+            seeded = "seeded cold start" if new_apex else "warm start"
             try:
                 trajectory = self.planner.solve(spec)
             except PlanningFailed as cold_failure:
-                raise PlanningFailed(f"warm start: {warm_failure}; cold start: {cold_failure}") from cold_failure
-            trajectory.stats["fallback"] = f"cold start after: {warm_failure}"
+                raise PlanningFailed(f"{seeded}: {seeded_failure}; cold start: {cold_failure}") from cold_failure
+            trajectory.stats["fallback"] = f"cold start after: {seeded_failure}"
         trajectory.stats["library_entry"] = entry.spec.name
         return trajectory
 

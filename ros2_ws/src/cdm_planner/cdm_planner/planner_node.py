@@ -1,7 +1,9 @@
 """``planner_node``: /cmd_jump → a re-solved jump on /planner/reference (+ /planner/path for viewing).
 
 Inputs: ``/cmd_jump`` geometry_msgs/Twist (linear.x: forward takeoff velocity [m/s],
-0 = in place; linear.y must be 0; other fields ignored) and ``/odom``
+0 = in place; linear.y must be 0; linear.z: an in-place jump's CoM apex rise above
+standing [m], within the library's in-place range, 0.10–0.20 m, or 0 for the default
+``in_place``, and 0 for a forward jump; other fields ignored) and ``/odom``
 nav_msgs/Odometry (where the robot stands, and the sim time).
 
 Each valid command is solved in a worker thread (:class:`cdm_planner.online.OnlinePlanner`:
@@ -121,13 +123,13 @@ class PlannerNode(GraphNode):
         self.reasons = ReasonLog(self)
         self.lock = threading.Lock()
         self.wake = threading.Condition(self.lock)
-        self.pending: tuple[float, float] | None = None  # (v_x, v_y) waiting for the worker
+        self.pending: tuple[float, float, float] | None = None  # (v_x, v_y, apex rise) waiting for the worker
         self.odom: tuple[float, np.ndarray, float] | None = None  # (stamp [s], p_W_base, yaw)
         self.state = "warming up" if warm_up else "idle"
         self.current: _Published | None = None
         self.queued_start: float | None = None
         self.jump_id = 0
-        self.in_force: tuple[float, float] | None = None  # keep_jumping: the command repeated
+        self.in_force: tuple[float, float, float] | None = None  # keep_jumping: the command repeated
         self.followed = 0  # keep_jumping: the last jump whose next jump has been planned
         self.started = 0  # keep_jumping: the last jump the supervisor has started (/supervisor/transition)
         self.counts = {"commands": 0, "rejected": 0, "superseded": 0, "failed": 0, "published": 0, "chain_fallbacks": 0}
@@ -181,17 +183,18 @@ class PlannerNode(GraphNode):
                     self.wake.notify()
 
     def _on_command(self, msg: Twist) -> None:
-        vx, vy = msg.linear.x, msg.linear.y
+        command = (msg.linear.x, msg.linear.y, msg.linear.z)
+        said = _describe(*command)
         with self.lock:
             self.counts["commands"] += 1
             try:
-                self.online.spec_for(vx, vy)  # validation only
+                self.online.spec_for(*command)  # validation only
                 if self.odom is None:
                     raise CommandRejected("no /odom received yet: the planner does not know where the robot is")
                 now = self.odom[0]
                 if self.keep_jumping and self._jumping(now):
-                    self.in_force = (vx, vy)
-                    self.get_logger().info(f"v_x={vx} m/s in force from the next jump planned")
+                    self.in_force = command
+                    self.get_logger().info(f"{said} in force from the next jump planned")
                     return
                 if self.queued_start is not None and now < self.queued_start:
                     raise CommandRejected(
@@ -205,11 +208,11 @@ class PlannerNode(GraphNode):
                 return
             if self.pending is not None:
                 self.counts["superseded"] += 1
-            self.pending = (vx, vy)
+            self.pending = command
             if self.keep_jumping:
-                self.in_force = (vx, vy)
+                self.in_force = command
             self.wake.notify()
-        self.get_logger().info(f"jump command v_x={vx} m/s accepted")
+        self.get_logger().info(f"jump command {said} accepted")
 
     # -- the worker --------------------------------------------------------------------
     def _work(self, warm_up: bool) -> None:
@@ -263,7 +266,7 @@ class PlannerNode(GraphNode):
         self.get_logger().info(f"stop: {response.message}")
         return response
 
-    def _solve_and_publish(self, vx: float, vy: float) -> None:
+    def _solve_and_publish(self, vx: float, vy: float, apex_rise: float) -> None:
         started = time.perf_counter()
         with self.lock:
             before = self.current if self._chains(vx) else None
@@ -271,7 +274,7 @@ class PlannerNode(GraphNode):
         if trajectory is None:
             before = None
             try:
-                trajectory = self.online.plan(vx, vy)
+                trajectory = self.online.plan(vx, vy, apex_rise)
             except (PlanningFailed, CommandRejected) as exc:
                 with self.lock:
                     self.counts["failed"] += 1
@@ -280,7 +283,8 @@ class PlannerNode(GraphNode):
                     ends = self.in_force is not None
                     self.in_force = None
                 self.get_logger().error(
-                    f"no plan for v_x={vx} m/s, nothing published: {exc}" + ("; jumping stops" if ends else "")
+                    f"no plan for {_describe(vx, vy, apex_rise)}, nothing published: {exc}"
+                    + ("; jumping stops" if ends else "")
                 )
                 return
         self._publish(trajectory, before, time.perf_counter() - started)
@@ -369,7 +373,7 @@ class PlannerNode(GraphNode):
                     self.queued_start = None
             values = {"state": state, **self.counts, **self.last}
             if self.keep_jumping:
-                values["in_force"] = "none" if self.in_force is None else f"{self.in_force[0]:.3f} m/s"
+                values["in_force"] = "none" if self.in_force is None else _describe(*self.in_force)
         level = DiagnosticStatus.WARN if "failure" in self.last and state == "idle" else DiagnosticStatus.OK
         self.diag_pub.publish(diagnostic(self, level, state, values))
 
@@ -378,6 +382,12 @@ class PlannerNode(GraphNode):
             self.stopping = True
             self.wake.notify()
         super().destroy_node()
+
+
+def _describe(vx: float, vy: float, apex_rise: float) -> str:
+    """A /cmd_jump command for logs and /diagnostics."""
+    said = f"v_x={vx} m/s" + (f", v_y={vy} m/s" if vy != 0.0 else "")
+    return said + (f", apex rise {apex_rise} m" if apex_rise != 0.0 else "")
 
 
 def main(args: list[str] | None = None) -> None:

@@ -9,7 +9,13 @@ import pytest
 
 from cdm_planner.kinodynamic import PlannerConfig, PlanningFailed, touchdown_state
 from cdm_planner.library import TrajectoryLibrary, source_library_dir
-from cdm_planner.online import CommandRejected, OnlinePlanner, place_in_world, validate_command
+from cdm_planner.online import (
+    CommandRejected,
+    OnlinePlanner,
+    ballistic_flight_duration,
+    place_in_world,
+    validate_command,
+)
 from cdm_planner.verification import verify
 
 
@@ -31,6 +37,51 @@ def online():
 def test_bad_commands_are_rejected_with_the_reason(vx, vy, match):
     with pytest.raises(CommandRejected, match=match):
         validate_command(vx, vy)
+
+
+@pytest.mark.parametrize(
+    ("vx", "rise", "match"),
+    [
+        (0.0, float("nan"), "non-finite apex rise"),
+        (1.0, 0.15, "a forward jump's apex is free"),
+        (0.0, -0.1, "must be positive"),
+    ],
+)
+def test_bad_apex_rises_are_rejected_with_the_reason(vx, rise, match):
+    with pytest.raises(CommandRejected, match=match):
+        validate_command(vx, 0.0, apex_rise=rise)
+
+
+@pytest.mark.parametrize("rise", [0.05, 0.3])
+def test_an_apex_rise_outside_the_library_is_rejected(online, rise):
+    with pytest.raises(CommandRejected, match=r"outside the library's in-place range \[0.1, 0.2\] m"):
+        online.spec_for(0.0, 0.0, rise)
+
+
+def test_an_apex_rise_picks_the_in_place_jump_and_its_flight(online):
+    in_place = [e.spec for e in online.library.entries if e.spec.apex_rise is not None]
+    assert [s.name for s in in_place] == ["in_place", "in_place_0.2"]
+    for spec in in_place:  # the library's pairs are the ballistic ones
+        assert ballistic_flight_duration(spec.apex_rise, spec.dt) == pytest.approx(spec.flight_duration, abs=1e-12)
+        assert online.spec_for(0.0, 0.0, spec.apex_rise) == spec
+    assert online.spec_for(0.0) == in_place[0]  # linear.z = 0: the default in-place jump
+    spec = online.spec_for(0.0, 0.0, 0.15)
+    assert (spec.apex_rise, spec.flight_duration) == (0.15, pytest.approx(0.35, abs=1e-12))
+    assert spec.launch_duration == in_place[0].launch_duration and spec.name == "in_place_0.150"
+
+
+@pytest.mark.slow
+def test_an_apex_rise_between_the_entries_converges_from_the_nearest(online):
+    """0.15 m, between in_place and in_place_0.2: the nearest entry's primal values seed a cold
+    solve (this round: 19 iterations from in_place), without the fallback to IPOPT's own start."""
+    tr = online.plan(0.0, 0.0, 0.15)
+    s = tr.stats
+    assert s["status"] == "Solve_Succeeded" and "fallback" not in s, s
+    assert s["library_entry"] == "in_place"
+    v = verify(tr, online.planner.kuavo, PlannerConfig())
+    assert v.apex_rise_error <= 0.02 * 0.15
+    assert max(v.linear_dynamics, v.angular_dynamics, v.configuration, v.momentum, v.com, v.contact_points) <= 1e-6
+    assert v.torque_ratio <= PlannerConfig().torque_fraction + 1e-6
 
 
 def test_command_picks_the_jump(online):
@@ -62,8 +113,8 @@ class WarmFails:
     def __init__(self, trajectory, cold_fails=False):
         self.trajectory, self.cold_fails, self.calls = trajectory, cold_fails, []
 
-    def solve(self, spec, initial_guess=None):
-        self.calls.append("warm" if initial_guess is not None else "cold")
+    def solve(self, spec, initial_guess=None, cold=False):
+        self.calls.append("warm" if initial_guess is not None and not cold else "cold")
         if initial_guess is not None or self.cold_fails:
             raise PlanningFailed(f"{spec.name}: IPOPT Infeasible_Problem_Detected after 3 iterations")
         return dataclasses.replace(self.trajectory, stats={"status": "Solve_Succeeded"})

@@ -97,9 +97,9 @@ class RunRecorder:
     Topics: /joint_states, /ground_truth/odom, /odom (the estimate the controllers used),
     /foot_contact/{l,r}_sole, /joint_commands (applied torques) at the control rate;
     /diagnostics from ``jump_supervisor`` (phase, jump number) on every change and at 20 Hz;
-    /cmd_jump (geometry_msgs/Twist, :meth:`command`) as each jump starts: the velocity command
-    its library entry answers, so ``./kuavo review`` plots and scores velocity tracking as for
-    a graph run; /robot_description (latched).
+    /cmd_jump (geometry_msgs/Twist, :meth:`command`) as each jump starts: the command (velocity,
+    and an in-place jump's apex rise) its library entry answers, so ``./kuavo review`` plots
+    and scores velocity tracking as for a graph run; /robot_description (latched).
     """
 
     def __init__(self, path: Path, kuavo: KuavoModel) -> None:
@@ -131,10 +131,11 @@ class RunRecorder:
             write("/diagnostics", array, ns)
             self._last_status, self._last_status_time = key, t
 
-    def command(self, t: float, velocity_x: float, velocity_y: float = 0.0) -> None:
-        """The jump velocity command in force from sim time t [s] (/cmd_jump's Twist, linear x and y)."""
+    def command(self, t: float, velocity_x: float, velocity_y: float = 0.0, apex_rise: float = 0.0) -> None:
+        """The jump command in force from sim time t [s] (/cmd_jump's Twist: linear x and y, and
+        linear z, an in-place jump's apex rise)."""
         msg = Twist()
-        msg.linear.x, msg.linear.y = float(velocity_x), float(velocity_y)
+        msg.linear.x, msg.linear.y, msg.linear.z = float(velocity_x), float(velocity_y), float(apex_rise)
         self.bag.write("/cmd_jump", msg, round(t * 1e9))
 
     def close(self) -> None:

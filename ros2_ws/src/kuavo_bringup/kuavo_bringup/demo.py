@@ -9,8 +9,8 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
    is reviewed;
 3. the jumping node graph (8 processes, lockstep; jumps commanded on /cmd_jump through
    planner_node → supervisor_node → mpc_node → ik_node → wbc_node → sim_node), one folder and
-   bag per scenario, each reviewed: ``case3-graph/``, Case 3's three in-place jumps with
-   sensor noise on, whose plans are also run in-process (``in-process/bag``) and compared
+   bag per scenario, each reviewed: ``case3-graph/``, Case 3's three 0.2 m in-place jumps
+   (/cmd_jump linear.z) with sensor noise on, whose plans are also run in-process (``in-process/bag``) and compared
    tick by tick (``comparison.json``); ``case2-graph/``, Case 2 shortened to the speeds it
    lands and jumped continuously from two commands: /cmd_jump 0.5 m/s keeps the robot
    jumping (planner ``keep_jumping``, each later jump the library's chained entry on the
@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cdm_planner.jumps import IN_PLACE_HIGH
 from kuavo_bringup.outcome import STILL_WINDOW
 from kuavo_description.model import load_kuavo
 from kuavo_sim_bridge.drop_test import DropTrace, render_keyframes, simulate_drop
@@ -182,6 +183,7 @@ class GraphJumps:
         name: the part's folder and row in the summary.
         description: what it is, for the progress line.
         velocities: the /cmd_jump forward velocities, one jump each [m/s].
+        apex_rise: the in-place jumps' CoM apex rise [m] (/cmd_jump linear.z; 0: ``in_place``).
         rest: standing time after the last plan [s].
         noise: sensor noise on.
         disturbance: the scenario file whose (single) disturbance to apply, or None.
@@ -194,6 +196,7 @@ class GraphJumps:
     name: str
     description: str
     velocities: tuple[float, ...]
+    apex_rise: float = 0.0
     rest: float = 0.8
     noise: bool = True
     disturbance: str | None = None
@@ -204,7 +207,13 @@ class GraphJumps:
 
 
 GRAPH_JUMPS = (
-    GraphJumps("case3-graph", "Case 3: three in-place jumps, sensor noise on", (0.0, 0.0, 0.0), compare=True),
+    GraphJumps(
+        "case3-graph",
+        f"Case 3: three {IN_PLACE_HIGH.apex_rise:g} m in-place jumps, sensor noise on",
+        (0.0, 0.0, 0.0),
+        apex_rise=IN_PLACE_HIGH.apex_rise,  # scenarios/case3.yaml's jump
+        compare=True,
+    ),
     GraphJumps(
         "case2-graph",
         "Case 2, shortened: jumping on from one /cmd_jump, 0.5 then 1.0 m/s, sensor noise on",
@@ -238,6 +247,7 @@ def graph_scenario(part: GraphJumps):
         disturbance = DisturbanceSpec(d.start_time, d.duration, tuple(d.force_W), tuple(d.torque_W))
     return JumpGraphScenario(
         velocities=part.velocities,
+        apex_rise=part.apex_rise,
         chain=part.chain,
         keep=part.keep,
         chained_plans=part.chained_plans,
@@ -257,10 +267,12 @@ def run_jump_graph_part(part: GraphJumps, out: Path) -> dict:
 
     scenario = graph_scenario(part)
     n = len(scenario.velocities)
-    commands = ", ".join(f"{v:g}" for v in scenario.velocities)
+    commands = ", ".join(f"{v:g}" for v in scenario.velocities) + " m/s"
+    if scenario.apex_rise:
+        commands += f" (in place: apex rise {scenario.apex_rise:g} m)"
     print(
         f"[demo] jumping node graph, {part.description}: sim + estimator + planner + supervisor + mpc + ik + wbc + "
-        f"recorder, lockstep 500 Hz; /cmd_jump v_x = {commands} m/s, the first jump starts at t = {scenario.start} s "
+        f"recorder, lockstep 500 Hz; /cmd_jump v_x = {commands}, the first jump starts at t = {scenario.start} s "
         f"({scenario.duration:.1f} s of sim time; the planner re-solves each jump)"
     )
     r = run_jump_graph(scenario, out)

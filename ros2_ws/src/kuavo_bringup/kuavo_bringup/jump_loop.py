@@ -224,7 +224,8 @@ def run_jumps(
         if starting:
             supervisor.records[-1].com_height_before = float(state.r[2])  # estimated CoM height
             if recorder is not None:
-                recorder.command(t, supervisor.current.plan.spec.takeoff_velocity_x)
+                spec = supervisor.current.plan.spec
+                recorder.command(t, spec.takeoff_velocity_x, apex_rise=spec.apex_rise or 0.0)
         if mpc_tick:
             started = time.perf_counter()
             solution, window = jump_mpc.solve(t, state, decision, supervisor.current.plan)

@@ -7,6 +7,7 @@ recorder) as separate processes, streams their logs, and writes
 command into a running graph (same ``ROS_DOMAIN_ID``):
 
     ./kuavo cmd jump --vx 0.5              # geometry_msgs/Twist on /cmd_jump
+    ./kuavo cmd jump --rise 0.2            # in place, 0.2 m CoM apex rise (linear.z)
     ./kuavo cmd disturbance --torque 0 20 0 [--force X Y Z] [--at T]
     ./kuavo cmd reset | pause | resume | step
 """
@@ -65,6 +66,14 @@ def graph_main(argv: list[str]) -> int:
         help="run the jumping graph (planner, supervisor, MPC, IK, WBC; lockstep) with these /cmd_jump "
         "velocities [m/s], back to back; --duration, --mode and --controller do not apply",
     )
+    parser.add_argument(
+        "--apex-rise",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="jumping graph: the in-place jumps' CoM apex rise [m] (/cmd_jump linear.z; 0: the default in_place, "
+        "0.10 m; the library spans 0.10-0.20 m)",
+    )
     parser.add_argument("--noise", action="store_true", help="sensor noise on (jumping graph)")
     parser.add_argument(
         "--plan-timeout",
@@ -107,6 +116,7 @@ def graph_main(argv: list[str]) -> int:
 
         jump_scenario = JumpGraphScenario(
             velocities=tuple(args.jumps),
+            apex_rise=args.apex_rise,
             chain=args.chain,
             keep=args.keep,
             chained_plans=args.chained_plans,
@@ -147,6 +157,9 @@ def cmd_main(argv: list[str]) -> int:
     jump = sub.add_parser("jump", help="jump velocity on /cmd_jump (geometry_msgs/Twist)")
     jump.add_argument("--vx", type=float, default=0.0, help="forward takeoff velocity [m/s]")
     jump.add_argument("--vy", type=float, default=0.0, help="lateral takeoff velocity [m/s]")
+    jump.add_argument(
+        "--rise", type=float, default=0.0, help="in place (--vx 0): CoM apex rise [m] (linear.z; 0: the default)"
+    )
     dist = sub.add_parser("disturbance", help="torso wrench on /disturbance (world frame)")
     dist.add_argument("--force", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("FX", "FY", "FZ"))
     dist.add_argument("--torque", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("TX", "TY", "TZ"))
@@ -162,6 +175,7 @@ def cmd_main(argv: list[str]) -> int:
         *getattr(args, "torque", ()),
         getattr(args, "vx", 0.0),
         getattr(args, "vy", 0.0),
+        getattr(args, "rise", 0.0),
         getattr(args, "at", 0.0),
     ]
     if not all(math.isfinite(v) for v in values):
@@ -171,7 +185,7 @@ def cmd_main(argv: list[str]) -> int:
     try:
         if args.what == "jump":
             msg = Twist()
-            msg.linear.x, msg.linear.y = args.vx, args.vy
+            msg.linear.x, msg.linear.y, msg.linear.z = args.vx, args.vy, args.rise
             return _publish_once(node, Twist, "/cmd_jump", msg)
         if args.what == "disturbance":
             from kuavo_sim_bridge.codec import to_time

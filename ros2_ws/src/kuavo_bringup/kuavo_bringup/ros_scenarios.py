@@ -292,6 +292,8 @@ class JumpGraphScenario:
     Attributes:
         velocities: the /cmd_jump forward velocities [m/s] (0: in place), one jump each; the
             planner queues each behind the one executing, so they follow back to back.
+        apex_rise: the in-place commands' CoM apex rise [m] (/cmd_jump linear.z; 0: the
+            planner's default in-place jump, ``in_place``, 0.10 m).
         chain: the planner's ``chain_jumps``: each later forward command bounces from the
             landing before it into its launch (continuous jumping) instead of starting from
             standing after it (:attr:`duration` counts each chained jump from the touchdown
@@ -312,6 +314,7 @@ class JumpGraphScenario:
     """
 
     velocities: tuple[float, ...] = (0.0,)
+    apex_rise: float = 0.0
     chain: bool = False
     keep: bool = False
     chained_plans: str = "solve"
@@ -332,30 +335,33 @@ class JumpGraphScenario:
         A jump from standing starts when the plan before it ends (``horizon``); a chained one
         (``chain`` or ``keep``: every forward jump after the first) starts at the planned
         touchdown of the jump before it, its launch + flight after that jump's start, from the
-        schedule the planner takes for it (:data:`cdm_planner.jumps.LIBRARY`'s entry nearest in
-        velocity, :meth:`~cdm_planner.library.TrajectoryLibrary.nearest`'s rule). The supervisor
+        schedule the planner takes for it (among :data:`cdm_planner.jumps.LIBRARY`'s entries:
+        :func:`cdm_planner.online.command_spec` from standing, the chained entry nearest in
+        velocity after a landing). The supervisor
         starts it at the measured touchdown instead, tens of ms either way; ``rest`` covers that.
         """
         v = self.velocities
         chained = [(self.chain or self.keep) and i > 0 and v[i] > 0.0 for i in range(len(v))]
         t = self.start
         for i in range(len(v) - 1):
-            t += _touchdown_offset(v[i], chained[i]) if chained[i + 1] else self.horizon
+            t += _touchdown_offset(v[i], chained[i], self.apex_rise) if chained[i + 1] else self.horizon
         return t + self.horizon + self.rest
 
 
-def _touchdown_offset(velocity: float, chained: bool) -> float:
+def _touchdown_offset(velocity: float, chained: bool, apex_rise: float) -> float:
     """Launch + flight [s] of the library schedule a jump at ``velocity`` [m/s] takes: a chained
-    jump's if ``chained``, else the from-standing jump of its kind (in place for 0)."""
+    jump's if ``chained``, else the jump from standing the planner makes of the command (in
+    place at ``apex_rise`` for 0)."""
     from cdm_planner.jumps import LIBRARY
+    from cdm_planner.online import command_spec
 
-    kind = [
-        spec
-        for spec in LIBRARY
-        if (spec.start_from is not None) == chained
-        and (spec.apex_rise is not None) == (velocity == 0.0 and not chained)
-    ]
-    spec = min(kind, key=lambda spec: abs(spec.takeoff_velocity_x - velocity))
+    if chained:
+        spec = min(
+            (spec for spec in LIBRARY if spec.start_from is not None),
+            key=lambda spec: abs(spec.takeoff_velocity_x - velocity),
+        )
+    else:
+        spec = command_spec(LIBRARY, velocity, apex_rise=apex_rise if velocity == 0.0 else 0.0)
     return spec.launch_duration + spec.flight_duration
 
 
@@ -502,15 +508,11 @@ def _wait_for_launch(graph: Graph, s: JumpGraphScenario, k: int) -> None:
 
 def _command_each_jump(graph: Graph, s: JumpGraphScenario, publisher, seen: dict, plan_timeout: float) -> None:
     """One command per jump, each later one while the jump before it executes (sim paused)."""
-    from geometry_msgs.msg import Twist
-
     for k, velocity in enumerate(s.velocities, start=1):
         if k > 1:  # while jump k−1 executes: pause, command, wait for the plan
             _wait_for_launch(graph, s, k - 1)
             _set_paused(graph, True)
-        command = Twist()
-        command.linear.x = float(velocity)
-        publisher.publish(command)
+        publisher.publish(_command(s, velocity))
         _wait_for_plan(graph, k, seen, plan_timeout)
         _set_paused(graph, False)
 
@@ -518,24 +520,23 @@ def _command_each_jump(graph: Graph, s: JumpGraphScenario, publisher, seen: dict
 def _keep_jumping(graph: Graph, s: JumpGraphScenario, publisher, seen: dict, plan_timeout: float) -> None:
     """``keep``: one command per change of velocity; the planner plans each next jump when the
     supervisor starts the last one, and the sim waits for it there."""
-    from geometry_msgs.msg import Twist
 
     def command(velocity: float, accepted: str) -> None:
-        """Publish, and wait for the planner's log line that it took the command."""
+        """Publish, and wait for the planner's log line that it took the command (it names
+        v_x first, then the end ``accepted``)."""
         log = graph.output["planner_node"]
-        msg = Twist()
-        msg.linear.x = float(velocity)
         seen_lines = len(log)
-        publisher.publish(msg)
-        got = lambda: any(accepted in line for line in log[seen_lines:])  # noqa: E731
+        publisher.publish(_command(s, velocity))
+        said = f"v_x={velocity} m/s"
+        got = lambda: any(said in line and accepted in line for line in log[seen_lines:])  # noqa: E731
         _wait(graph, got, 30.0, f"the planner did not take v_x={velocity}", "planner_node")
 
     velocities = [float(v) for v in s.velocities]
-    command(velocities[0], f"jump command v_x={velocities[0]} m/s accepted")
+    command(velocities[0], "accepted")
     _wait_for_plan(graph, 1, seen, plan_timeout)
     for k in range(2, len(velocities) + 1):
         if velocities[k - 1] != velocities[k - 2]:  # the planner waits for jump k−1 to start
-            command(velocities[k - 1], f"v_x={velocities[k - 1]} m/s in force from the next jump planned")
+            command(velocities[k - 1], "in force from the next jump planned")
         _set_paused(graph, False)
         _wait_for_launch(graph, s, k - 1)
         _set_paused(graph, True)
@@ -544,6 +545,16 @@ def _keep_jumping(graph: Graph, s: JumpGraphScenario, publisher, seen: dict, pla
     if not result.success:
         raise GraphError(f"could not stop the planner: {result.message}")
     _set_paused(graph, False)
+
+
+def _command(s: JumpGraphScenario, velocity: float):
+    """The /cmd_jump message of one jump: v_x, and the scenario's apex rise if in place."""
+    from geometry_msgs.msg import Twist
+
+    msg = Twist()
+    msg.linear.x = float(velocity)
+    msg.linear.z = float(s.apex_rise) if velocity == 0.0 else 0.0
+    return msg
 
 
 def _set_paused(graph: Graph, paused: bool) -> None:
