@@ -164,16 +164,21 @@ def test_disturbance_scheduled_for_later_is_accepted_before_start(tmp_path):
 
 
 def test_kuavo_cmd_talks_to_a_running_graph(tmp_path):
-    """./kuavo cmd publishes a disturbance and calls the sim's services, as ros2cli would."""
+    """./kuavo cmd publishes a disturbance and a jump command and calls the sim's services, as
+    ros2cli would."""
     import subprocess
+
+    from geometry_msgs.msg import Twist
 
     from workspace import REPO_ROOT
 
     s = HoldScenario(duration=2.0, record=False, estimator=False)
     graph = Graph(hold_graph_nodes(s, tmp_path), quiet=True)
     graph.start()
+    jump_commands = []
     try:
         graph.wait_until_up(expectations(s), timeout=60)
+        graph.subscribe(Twist, "/cmd_jump", jump_commands.append)
 
         def kuavo_cmd(*args):
             return subprocess.run(
@@ -185,6 +190,12 @@ def test_kuavo_cmd_talks_to_a_running_graph(tmp_path):
 
         r = kuavo_cmd("disturbance", "--torque", "0", "5", "0", "--at", "0.5")
         assert r.returncode == 0, r.stderr
+        r = kuavo_cmd("jump", "--rise", "nan")
+        assert r.returncode == 2 and "values must be finite" in r.stderr, r.stderr
+        r = kuavo_cmd("jump", "--rise", "0.2")  # an in-place jump's apex rise on linear.z
+        assert r.returncode == 0, r.stderr
+        graph.spin(0.5)
+        assert [(m.linear.x, m.linear.y, m.linear.z) for m in jump_commands] == [(0.0, 0.0, 0.2)]
         r = kuavo_cmd("resume")
         assert r.returncode == 0 and '"success": true' in r.stdout, r.stdout + r.stderr
         graph.wait_for_exit("sim_node", timeout=120)
