@@ -173,6 +173,7 @@ def test_planner_and_mpc_benchmarks_run_quick():
     names = [r.name for r in records]
     assert "planner cold forward_1.0" in names and "planner warm 0.75 m/s" in names
     assert "planner chained 1.0 m/s, library entry (no solve)" in names
+    assert "planner in place 0.15 m apex" in names  # /cmd_jump linear.z between the library's rises
     assert "mpc fast real-time iteration cdm" in names and "mpc ipopt reference cdm" in names
     assert all(r.median > 0 and r.p99 >= r.median for r in records)
 

@@ -128,11 +128,11 @@ def bench_planner(quick: bool) -> list[BenchResult]:
     results: list[BenchResult] = []
     setups: list[float] = []
 
-    def solve(spec, guess=None) -> tuple[float, int]:
-        trajectory = planner.solve(spec, initial_guess=guess)
+    def solve(spec, guess=None, cold=False) -> tuple[float, int]:
+        trajectory = planner.solve(spec, initial_guess=guess, cold=cold)
         if trajectory.stats["solver_setup"]:  # the first solve of an NLP also expands it: time that apart
             first = trajectory.stats["wall_time_s"]
-            trajectory = planner.solve(spec, initial_guess=guess)
+            trajectory = planner.solve(spec, initial_guess=guess, cold=cold)
             setups.append(first - trajectory.stats["wall_time_s"])
         return trajectory.stats["wall_time_s"], trajectory.stats["iterations"]
 
@@ -165,6 +165,25 @@ def bench_planner(quick: bool) -> list[BenchResult]:
                 paper=10.0,
                 reference_median=cold_time,
                 notes=f"from {entry}: {runs[0][1]} it (cold {cold_iterations} it); goal <= 0.5 s",
+            )
+        )
+    # In-place commands between the library's apex rises (/cmd_jump linear.z): a cold solve
+    # seeded with the nearest entry's primal values (OnlinePlanner.plan), against IPOPT's own start.
+    for rise in [0.15] if quick else [0.12, 0.15, 0.18]:
+        spec = online.spec_for(0.0, 0.0, rise)
+        entry = library.nearest(spec).spec.name
+        runs = [solve(spec, library.trajectory(entry), cold=True) for _ in range(repeats)]
+        cold_time, cold_iterations = solve(spec)
+        times = np.array([t for t, _ in runs])
+        results.append(
+            summarise(
+                f"planner in place {rise} m apex",
+                times,
+                "s",
+                paper=10.0,
+                reference_median=cold_time,
+                notes=f"{spec.flight_duration:.2f} s flight, seeded from {entry}: {runs[0][1]} it "
+                f"(IPOPT's start {cold_iterations} it)",
             )
         )
     results.append(
