@@ -50,7 +50,7 @@ def validate_command(
 ) -> None:
     """Raise :class:`CommandRejected` unless 0 ≤ v_x ≤ ``max_velocity``, v_y = 0 and the apex
     rise is 0 or (in place) positive, all finite. The apex rise's range is the library's: see
-    :meth:`OnlinePlanner.spec_for`."""
+    :func:`command_spec`."""
     if not (math.isfinite(velocity_x) and math.isfinite(velocity_y)):
         raise CommandRejected(f"non-finite jump velocity ({velocity_x}, {velocity_y}) m/s")
     if not math.isfinite(apex_rise):
@@ -75,8 +75,8 @@ def ballistic_flight_duration(apex_rise: float, dt: float) -> float:
     """The flight [s] whose ballistic CoM arc rises ``apex_rise`` [m], to the knot spacing ``dt``:
     rise = g T² / 8 (0.10 m: 0.3 s, 0.15 m: 0.35 s, 0.20 m: 0.4 s, the library's pairs).
 
-    The apex is measured from standing, the arc from the takeoff, a few cm higher: the rounding
-    to the knot takes up the difference at the library's heights."""
+    The apex is measured from the standing CoM height, the arc from the takeoff's; rounded to
+    the knot, the formula gives the library's own pairs (tested)."""
     return round(math.sqrt(8.0 * apex_rise / GRAVITY) / dt) * dt
 
 
