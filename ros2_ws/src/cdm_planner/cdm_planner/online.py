@@ -175,9 +175,10 @@ class OnlinePlanner:
         self.planner = planner or KinodynamicPlanner()
         self.max_velocity = max_velocity
         self.specs = tuple(e.spec for e in library.entries)
-        if not any(s.apex_rise is None for s in self.specs) or not in_place_specs(self.specs):
+        in_place = in_place_specs(self.specs)
+        if not any(s.apex_rise is None for s in self.specs) or not in_place:
             raise ValueError(f"the library needs an in-place and a forward entry; it has {library.names}")
-        self._in_place = in_place_specs(self.specs)[0]
+        self._in_place = in_place[0]
 
     def spec_for(self, velocity_x: float, velocity_y: float = 0.0, apex_rise: float = 0.0) -> JumpSpec:
         """The jump to solve for a command (:func:`command_spec` among the library's entries)."""

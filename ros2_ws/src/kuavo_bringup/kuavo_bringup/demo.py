@@ -10,11 +10,12 @@ Everything goes to one run folder, ``runs/<timestamp>-demo/``:
 3. the jumping node graph (8 processes, lockstep; jumps commanded on /cmd_jump through
    planner_node → supervisor_node → mpc_node → ik_node → wbc_node → sim_node), one folder and
    bag per scenario, each reviewed: ``case3-graph/``, Case 3's three 0.2 m in-place jumps
-   (/cmd_jump linear.z) with sensor noise on, whose plans are also run in-process (``in-process/bag``) and compared
-   tick by tick (``comparison.json``); ``case2-graph/``, Case 2 shortened to the speeds it
-   lands and jumped continuously from two commands: /cmd_jump 0.5 m/s keeps the robot
-   jumping (planner ``keep_jumping``, each later jump the library's chained entry on the
-   landing before it), 1.0 m/s from the third jump, then ~/stop; noise on; ``case1-graph/``,
+   (/cmd_jump linear.z) with sensor noise on, whose plans are also run in-process
+   (``in-process/bag``) and compared tick by tick (``comparison.json``); ``case2-graph/``,
+   Case 2 shortened to the speeds it lands and jumped continuously from two commands:
+   /cmd_jump 0.5 m/s keeps the robot jumping (planner ``keep_jumping``, each later jump the
+   library's chained entry on the landing before it), 1.0 m/s from the third jump, then
+   ~/stop; noise on; ``case1-graph/``,
    Case 1's in-place jump with the 20 N·m pitch torque at the apex (``scenarios/case1.yaml``'s
    disturbance);
 4. one folder per jumping scenario (``scenarios/*.yaml``, in-process: planner library →

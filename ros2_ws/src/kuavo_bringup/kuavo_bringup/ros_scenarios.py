@@ -344,14 +344,18 @@ class JumpGraphScenario:
         chained = [(self.chain or self.keep) and i > 0 and v[i] > 0.0 for i in range(len(v))]
         t = self.start
         for i in range(len(v) - 1):
-            t += _touchdown_offset(v[i], chained[i], self.apex_rise) if chained[i + 1] else self.horizon
+            t += _touchdown_offset(v[i], chained[i], self.rise_for(v[i])) if chained[i + 1] else self.horizon
         return t + self.horizon + self.rest
+
+    def rise_for(self, velocity: float) -> float:
+        """The apex rise of the command for a jump at ``velocity``: ``apex_rise`` in place, else 0."""
+        return float(self.apex_rise) if velocity == 0.0 else 0.0
 
 
 def _touchdown_offset(velocity: float, chained: bool, apex_rise: float) -> float:
     """Launch + flight [s] of the library schedule a jump at ``velocity`` [m/s] takes: a chained
-    jump's if ``chained``, else the jump from standing the planner makes of the command (in
-    place at ``apex_rise`` for 0)."""
+    jump's if ``chained``, else the jump from standing the planner makes of the command
+    (``apex_rise``: its linear.z)."""
     from cdm_planner.jumps import LIBRARY
     from cdm_planner.online import command_spec
 
@@ -361,7 +365,7 @@ def _touchdown_offset(velocity: float, chained: bool, apex_rise: float) -> float
             key=lambda spec: abs(spec.takeoff_velocity_x - velocity),
         )
     else:
-        spec = command_spec(LIBRARY, velocity, apex_rise=apex_rise if velocity == 0.0 else 0.0)
+        spec = command_spec(LIBRARY, velocity, apex_rise=apex_rise)
     return spec.launch_duration + spec.flight_duration
 
 
@@ -553,7 +557,7 @@ def _command(s: JumpGraphScenario, velocity: float):
 
     msg = Twist()
     msg.linear.x = float(velocity)
-    msg.linear.z = float(s.apex_rise) if velocity == 0.0 else 0.0
+    msg.linear.z = s.rise_for(velocity)
     return msg
 
 
