@@ -25,11 +25,10 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import yaml
 
 from kuavo_description.centroidal_inertia import ccrbi_decomposition
 from kuavo_description.model import KuavoModel, calibration_path
-from kuavo_description.typed_config import ConfigError
+from kuavo_description.typed_config import ConfigError, load_yaml
 
 MODELS = ("cdm", "srbm")
 FITS = ("affine", "eq13")
@@ -76,7 +75,7 @@ class CentroidalInertiaModel:
         nominal = ccrbi_decomposition(kuavo.pin_model, kuavo.create_pin_data(), kuavo.q_nominal)
         self.I_floating = nominal.I_floating
         self.I_nominal = nominal.I_total
-        raw = yaml.safe_load(calibration_path().read_text())
+        raw = load_yaml(calibration_path().read_text())
         k_xi = np.asarray(raw["k_xi"], dtype=float)
         if self.config.fit == "eq13":
             self.slope, self.intercept = k_xi[:2], np.zeros(2)
@@ -101,7 +100,7 @@ class CentroidalInertiaModel:
     def inertia(self, p_com_minus_contacts: np.ndarray) -> np.ndarray:
         """^ω̄I_h(ξ) [kg·m²] for ξ = r − ρ̄ [m] (Eq. 12; constant for SRBM)."""
         xi = np.asarray(p_com_minus_contacts, dtype=float)
-        if not self.is_constant and (xi.shape != (3,) or not np.all(np.isfinite(xi)) or xi @ xi <= 0):
+        if not self.is_constant and (xi.shape != (3,) or not np.isfinite(xi).all() or xi @ xi <= 0):
             raise ValueError(f"leg length vector must be 3 finite values, not all zero; got {xi}")
         return self._inertia(xi, np, np.array)
 

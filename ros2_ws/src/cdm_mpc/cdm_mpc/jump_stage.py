@@ -97,7 +97,7 @@ class JumpMpc:
             initial=self.previous.shifted() if warm else None,
             max_iterations=self.iterations if warm else self.cold_iterations,
         )
-        if not (np.all(np.isfinite(solution.x)) and np.all(np.isfinite(solution.u))):
+        if not (np.isfinite(solution.x).all() and np.isfinite(solution.u).all()):
             raise MpcInputError(f"non-finite MPC solution at t={t:.3f} s")
         self.previous = solution
         return solution

@@ -221,7 +221,7 @@ class MpcNode(GraphNode):
             solution = self.mpc.solve(
                 state, reference, initial=initial, max_iterations=self.iterations if warm else self.cold_iterations
             )
-            if not (np.all(np.isfinite(solution.x)) and np.all(np.isfinite(solution.u))):
+            if not (np.isfinite(solution.x).all() and np.isfinite(solution.u).all()):
                 raise MpcInputError("non-finite solution")
             self.counts["solves"] += 1
             self.last_solve_ms = solution.stats["wall_time_s"] * 1e3

@@ -130,7 +130,7 @@ class MpcState:
         )
         if x.shape != (NX,):
             raise MpcInputError(f"initial state has {x.size} values, expected {NX} (r, ṙ, h, L: 3 each; ρ: 4 × 3)")
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise MpcInputError("non-finite initial state")
         return x
 
@@ -172,7 +172,7 @@ class MpcReference:
                 raise MpcInputError(f"empty reference ({name})")
             if value.shape != shape:
                 raise MpcInputError(f"reference {name} has shape {value.shape}, expected {shape}")
-            if not np.all(np.isfinite(value.astype(float))):
+            if not np.isfinite(value.astype(float)).all():
                 raise MpcInputError(f"non-finite reference {name}")
 
 

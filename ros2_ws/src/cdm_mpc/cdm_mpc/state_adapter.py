@@ -37,7 +37,7 @@ class StateAdapter:
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         if q.shape != (model.nq,) or v.shape != (model.nv,):
             raise MpcInputError(f"q has {q.size} values and v {v.size}; expected {model.nq} and {model.nv}")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise MpcInputError("non-finite configuration or velocity")
         if abs(np.linalg.norm(q[3:7]) - 1.0) > 1e-6:
             raise MpcInputError(f"base quaternion norm {np.linalg.norm(q[3:7]):.6f}, expected 1")

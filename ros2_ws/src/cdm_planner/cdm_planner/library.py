@@ -43,6 +43,7 @@ from cdm_planner.kinodynamic import (
 )
 from cdm_planner.verification import verify
 from kuavo_description.model import urdf_path
+from kuavo_description.typed_config import load_yaml
 
 FORMAT_VERSION = 1
 PACKAGE_NAME = "cdm_planner"
@@ -162,7 +163,7 @@ class TrajectoryLibrary:
         regenerate = "regenerate it with ./kuavo plan-library"
         if not index_path.exists():
             raise LibraryError(f"no trajectory library at {directory}; {regenerate}")
-        index = yaml.safe_load(index_path.read_text())
+        index = load_yaml(index_path.read_text())
         if not isinstance(index, dict) or index.get("format_version") != FORMAT_VERSION:
             raise LibraryError(
                 f"{index_path}: format version {index.get('format_version') if isinstance(index, dict) else None}, "

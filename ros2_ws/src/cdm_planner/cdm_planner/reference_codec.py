@@ -90,7 +90,7 @@ def encode_channels(channels: dict[str, np.ndarray], meta: dict[str, object]) ->
         columns.append(arr)
         labels.append(f"{name}[{arr.shape[1]}]")
     data = np.hstack(columns)
-    if not np.all(np.isfinite(data)):
+    if not np.isfinite(data).all():
         raise ReferenceRejected("refusing to encode non-finite values")
     items = [ENCODING, f"version={VERSION}"]
     for key, value in meta.items():
@@ -137,7 +137,7 @@ def decode_channels(msg: Float64MultiArray) -> tuple[dict[str, np.ndarray], dict
         raise ReferenceRejected(f"{data.size} values for {knots} knots × {width} channels")
     if knots == 0:
         raise ReferenceRejected("empty trajectory (0 knots)")
-    if not np.all(np.isfinite(data)):
+    if not np.isfinite(data).all():
         raise ReferenceRejected("non-finite values in the trajectory")
     table = data.reshape(knots, width)
     channels, column = {}, 0

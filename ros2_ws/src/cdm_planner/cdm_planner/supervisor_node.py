@@ -88,7 +88,7 @@ class SupervisorNode(GraphNode):
         for s in SOLES:
             f = msgs[s].wrench.force
             forces.append(np.array([f.x, f.y, f.z]))
-        if not all(np.all(np.isfinite(f)) for f in forces):
+        if not all(np.isfinite(f).all() for f in forces):
             self.counts["rejected"] += 1
             self.reasons.warn("/foot_contact", f"non-finite force (t={stamp * 1e-9:.3f} s)")
             return

@@ -10,10 +10,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import yaml
-
 from kuavo_bringup.jump_loop import JumpScenario
-from kuavo_description.typed_config import ConfigError, from_dict
+from kuavo_description.typed_config import ConfigError, from_dict, load_yaml
 from kuavo_sim_bridge.simulation import Disturbance
 
 PACKAGE = "kuavo_bringup"
@@ -54,7 +52,7 @@ def load_scenario(name_or_path: str | Path, **overrides) -> NamedScenario:
         path = scenario_dir() / f"{name_or_path}.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"no scenario {name_or_path!r}; available: {', '.join(available())}")
-    raw = yaml.safe_load(path.read_text()) or {}
+    raw = load_yaml(path.read_text()) or {}
     description = str(raw.pop("description", path.stem))
     disturbances = []
     for k, d in enumerate(raw.pop("disturbances", []) or []):

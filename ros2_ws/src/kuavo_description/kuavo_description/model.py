@@ -28,9 +28,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
-import yaml
 
 from kuavo_description.parameters import CONTACT_POINTS, KUAVO, KuavoParameters
+from kuavo_description.typed_config import load_yaml
 
 PACKAGE_NAME = "kuavo_description"
 
@@ -86,7 +86,7 @@ class InertiaCalibration:
     @classmethod
     def load(cls, path: Path | None = None) -> InertiaCalibration:
         path = path or calibration_path()
-        raw = yaml.safe_load(path.read_text())
+        raw = load_yaml(path.read_text())
         return cls(
             k_xi=np.array(raw["k_xi"], dtype=float),
             r_squared=np.array([raw["r_squared"][a] for a in ("x", "y")] + [np.nan]),

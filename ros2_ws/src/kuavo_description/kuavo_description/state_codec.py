@@ -55,7 +55,7 @@ def configuration(kuavo: KuavoModel, odom: Odometry, joints: JointState) -> tupl
     v[0:6] = (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
     q[kuavo.pin_q_index] = [joints.position[index[n]] for n in names]
     v[kuavo.pin_v_index] = [joints.velocity[index[n]] for n in names]
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+    if not (np.isfinite(q).all() and np.isfinite(v).all()):
         raise StateRejected("state has non-finite values")
     norm = float(np.linalg.norm(q[3:7]))
     if abs(norm - 1.0) > 1e-3:

@@ -8,7 +8,17 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, TypeVar
 
+import yaml
+
 T = TypeVar("T")
+
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def load_yaml(text: str) -> Any:
+    """``yaml.safe_load`` through libyaml's parser when PyYAML has it (the same types, ≈ 8× faster:
+    the trajectory library's index took 0.10 s with the Python parser, 0.012 s with libyaml)."""
+    return yaml.load(text, Loader=_YAML_LOADER)
 
 
 class ConfigError(ValueError):

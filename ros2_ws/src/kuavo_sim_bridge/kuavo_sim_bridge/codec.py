@@ -129,7 +129,7 @@ def ground_truth_odometry(frame: SensorFrame) -> Odometry:
 
 def _finite(values: list[float], what: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise MessageRejected(f"{what} contains non-finite values")
     return arr
 

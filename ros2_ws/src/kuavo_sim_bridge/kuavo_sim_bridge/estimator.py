@@ -185,7 +185,7 @@ class BaseEstimator:
             ("contact", contact, self.N_POINTS),
         ):
             arr = np.asarray(value, dtype=float)
-            if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+            if arr.shape != (size,) or not np.isfinite(arr).all():
                 raise EstimatorInputError(f"{name} must be {size} finite values, got {value!r}")
         if not dt > 0.0:
             raise EstimatorInputError(f"dt must be positive, got {dt}")

@@ -75,7 +75,7 @@ class JointPdHold:
             x = np.asarray(x)
             if x.shape != (n,):
                 raise ValueError(f"{name} must have shape ({n},), got {x.shape}")
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 raise ValueError(f"{name} contains non-finite values: {x}")
         tau = self.kp * (np.asarray(q_ref) - q) - self.kd * np.asarray(qd)
         return np.clip(tau, -self.torque_limits, self.torque_limits)

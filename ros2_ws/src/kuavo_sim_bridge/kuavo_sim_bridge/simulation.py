@@ -147,7 +147,7 @@ class KuavoSim:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != self.torque_limits.shape:
             raise CommandRejected(f"torque command must have {self.torque_limits.size} entries, got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise CommandRejected(f"torque command has non-finite entries: {tau}")
         absurd = np.abs(tau) > ABSURD_TORQUE_FACTOR * self.torque_limits
         if np.any(absurd):
@@ -166,7 +166,7 @@ class KuavoSim:
     def add_disturbance(self, disturbance: Disturbance) -> None:
         c = self.config
         values = [disturbance.start_time, disturbance.duration, *disturbance.force_W, *disturbance.torque_W]
-        if not np.all(np.isfinite(values)):
+        if not np.isfinite(values).all():
             raise DisturbanceRejected(f"disturbance has non-finite values: {disturbance}")
         if not 0.0 < disturbance.duration <= c.max_disturbance_duration:
             raise DisturbanceRejected(

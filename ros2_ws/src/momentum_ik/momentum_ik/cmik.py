@@ -95,7 +95,7 @@ class CentroidalTarget:
             value = np.asarray(getattr(self, name))
             if value.shape != shape:
                 raise TargetRejected(f"{name} must have shape {shape}, got {value.shape}")
-            if not np.all(np.isfinite(value)):
+            if not np.isfinite(value).all():
                 raise TargetRejected(f"{name} has non-finite values")
         R = np.asarray(self.R_W_torso_nominal)
         if np.abs(R.T @ R - np.eye(3)).max() > 1e-6:
@@ -132,7 +132,7 @@ class _CmikBase:
     def reset(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Start from configuration q (e.g. the estimated robot state)."""
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
+        if q.shape != (self.model.nq,) or not np.isfinite(q).all():
             raise ValueError(f"q must be {self.model.nq} finite values, got shape {q.shape}")
         self.q = q.copy()
         self.q[3:7] /= np.linalg.norm(self.q[3:7])
@@ -146,7 +146,7 @@ class _CmikBase:
             raise TargetRejected(f"dt must be positive, got {dt}")
 
     def _finish(self, q: np.ndarray, v: np.ndarray) -> IkReference:
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise CmikFailed("IK produced non-finite values")
         self.q, self.v = q, v
         return IkReference(q=q.copy(), v=v.copy())
@@ -162,7 +162,7 @@ def _solve_kkt(Q: np.ndarray, g: np.ndarray, C: np.ndarray, d: np.ndarray) -> np
     rhs = np.concatenate([g, d])
     try:
         x = np.linalg.solve(K, rhs)
-        if np.all(np.isfinite(x)):
+        if np.isfinite(x).all():
             return x[:n]
     except np.linalg.LinAlgError:
         pass

@@ -120,7 +120,7 @@ def msg_to_reference(kuavo: KuavoModel, msg: JointState) -> IkReference:
         raise ReferenceRejected(f"reference lacks {missing}")
     all_position, all_velocity = np.asarray(msg.position, dtype=float), np.asarray(msg.velocity, dtype=float)
     all_effort = np.asarray(msg.effort, dtype=float)
-    if not all(np.all(np.isfinite(x)) for x in (all_position, all_velocity, all_effort)):
+    if not all(np.isfinite(x).all() for x in (all_position, all_velocity, all_effort)):
         raise ReferenceRejected("reference has non-finite values")
     rows = [index[name] for name in wanted]
     position, velocity = all_position[rows], all_velocity[rows]

@@ -127,7 +127,7 @@ class CentroidalIkController:
         and the robot hopped and fell. Following the measured configuration there, it stands.
         """
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.kuavo.pin_model.nq,) or not np.all(np.isfinite(q)):
+        if q.shape != (self.kuavo.pin_model.nq,) or not np.isfinite(q).all():
             raise ValueError(f"q must be {self.kuavo.pin_model.nq} finite values, got shape {q.shape}")
         tau = self.ik.config.follow_time_constant
         share = 1.0 if tau <= 0.0 else 1.0 - np.exp(-dt / tau)

@@ -71,7 +71,7 @@ class MpcPlan:
         if optional and channels["f"].shape[1] != 12:
             raise PlanRejected(f"plan channel f has width {channels['f'].shape[1]}, expected 12")
         values = np.concatenate([channels[n].ravel() for n in [*REQUIRED, *optional]] + [[t_start, state_stamp]])
-        if not np.all(np.isfinite(values)):
+        if not np.isfinite(values).all():
             raise PlanRejected("plan has non-finite values")
         t = t_start + channels["t"][:, 0]
         if t.size < 2 or np.any(np.diff(t) <= 0.0):

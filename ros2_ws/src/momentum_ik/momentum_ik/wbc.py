@@ -256,7 +256,7 @@ class WholeBodyController:
             status = results.info.status
         elapsed = time.perf_counter() - started
         x = np.asarray(results.x)
-        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
+        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.isfinite(x).all():
             raise WbcFailed(str(status).rsplit(".", 1)[-1])
         qdd = x[:nv]
         mode.f_previous = x[nv:].copy()
@@ -404,5 +404,5 @@ class WholeBodyController:
         for name, (value, shape) in checks.items():
             if value.shape != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {value.shape}")
-            if not np.all(np.isfinite(value)):
+            if not np.isfinite(value).all():
                 raise ValueError(f"{name} has non-finite values")
