@@ -83,17 +83,14 @@ def test_in_process_twin_gives_the_same_trace(run, tmp_path):
     print("\n" + json.dumps(result.to_dict()["windows"]))
     assert result.ticks >= 1640
     w = result.windows
-    assert w["launch"].com < 1e-10 and w["launch"].joints < 1e-9, w["launch"]
-    # The flight amplifies the messages' rounding (first 1e-12 at 1.242 s) to 0.078 rad in the
-    # joints by touchdown and 4e-4 m / 0.027 rad after it (measured). With the WBC's flight
-    # weights of the previous round (torso 10, joints 1 instead of 0.1, 0.1) it was 0.022 rad
-    # and 2e-4 m / 0.018 rad: the same amplification in kind (the in-place jump's plan moved by
-    # 1e-12 m gives 3–8 N·m of torque difference in the flight's first 0.15 s with either), the
-    # feet's task leading now. It was 8e-6 rad and 6e-7 m while Eq. (22) steered the feet toward
-    # the MPC's leg vector at the tick; its touchdown leg vector (LandingGains.leg_vector) lands
-    # far more often but follows the MPC's plan more closely.
-    assert w["flight"].com < 1e-5 and w["flight"].joints < 0.1, w["flight"]
-    assert w["landing"].com < 2e-3 and w["landing"].joints < 0.05, w["landing"]
+    # Bit for bit: the in-process loop hands its controllers what the nodes decode from the
+    # messages (/odom's quaternion renormalised, the IK reference's base through its rotation
+    # vector, the MPC plan through its channels). Before it did, the 1e-16 of those round trips
+    # grew in flight to 0.09 rad in the joints and to 3e-3 m in the landing (measured on an AMD
+    # EPYC without AVX-512; below 2e-3 m on the machines before it).
+    for name in ("launch", "flight", "landing"):
+        assert w[name].com == 0.0 and w[name].joints == 0.0, (name, w[name])
+    assert result.first_difference is None, result.first_difference
     (g,), (p,) = result.graph, result.in_process
     assert g["landed"] and p["landed"]
     assert abs(g["takeoff"] - p["takeoff"]) < 1e-9 and abs(g["touchdown"] - p["touchdown"]) < 1e-9

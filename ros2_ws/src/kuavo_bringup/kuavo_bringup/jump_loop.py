@@ -17,6 +17,7 @@ touchdown is a touchdown). Between jumps the IK holds the standing posture.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -40,6 +41,7 @@ from kuavo_sim_bridge.simulation import Disturbance
 from momentum_ik.ik_controller import CentroidalIkController
 from momentum_ik.jump_stage import JumpIk
 from momentum_ik.plan_sampling import MpcPlan
+from momentum_ik.reference_wire import through_the_wire
 from momentum_ik.wbc import WbcFailed, WholeBodyController
 
 __all__ = ["PHASES", "JumpRecord", "JumpScenario", "JumpSupervisor", "JumpTrace", "run_jumps", "standing_still"]
@@ -235,6 +237,9 @@ def run_jumps(
             plan = None
         started = time.perf_counter()
         _, reference = jump_ik.step(t, q, v, plan, dt, phase, decision.stance_feet)
+        # What wbc_node decodes from /ik/reference (the base through its rotation vector).
+        q_ref, v_ref, a_ref = through_the_wire(reference.q, reference.v, reference.a)
+        reference = dataclasses.replace(reference, q=q_ref, v=v_ref, a=a_ref)
         try:
             tau = wbc.solve(q, v, reference).tau
         except WbcFailed:

@@ -74,6 +74,7 @@ def estimate_to_pin(kuavo: KuavoModel, estimate, frame: SensorFrame) -> tuple[np
     v[0:3], v[3:6] = estimate.v_B_base, estimate.omega_B
     q[kuavo.pin_q_index] = frame.joints.position
     v[kuavo.pin_v_index] = frame.joints.velocity
+    q[3:7] /= float(np.linalg.norm(q[3:7]))  # as the nodes' /odom decoding does (state_codec.configuration)
     return q, v
 
 

@@ -28,11 +28,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from sensor_msgs.msg import JointState
 
 from kuavo_description.model import KuavoModel
 from kuavo_description.parameters import CONTACT_POINTS
+from momentum_ik.reference_wire import base_from_wire, base_to_wire
 
 FRAME = "odom;version=2"
 BASE_NAMES = ("base/x", "base/y", "base/z", "base/rx", "base/ry", "base/rz")
@@ -80,14 +80,14 @@ def reference_to_msg(
 ) -> JointState:
     """Encode (q, v, a) (Pinocchio order), the stance flags, the optional force and momentum
     targets and the landing flag at t [s]."""
-    R_WB = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    base_q, base_v, base_a = base_to_wire(q, v, a)
     msg = JointState()
     msg.header.stamp = _time(t)
     msg.header.frame_id = FRAME
     names = [*kuavo.joint_names, *BASE_NAMES, *CONTACT_NAMES]
-    position = [q[kuavo.pin_q_index], q[0:3], pin.log3(R_WB), np.asarray(stance, dtype=float)]
-    velocity = [v[kuavo.pin_v_index], R_WB @ v[0:3], R_WB @ v[3:6], np.zeros(len(CONTACT_NAMES))]
-    effort = None if a is None else [a[kuavo.pin_v_index], R_WB @ a[0:3], R_WB @ a[3:6], np.zeros(len(CONTACT_NAMES))]
+    position = [q[kuavo.pin_q_index], base_q, np.asarray(stance, dtype=float)]
+    velocity = [v[kuavo.pin_v_index], base_v, np.zeros(len(CONTACT_NAMES))]
+    effort = None if a is None else [a[kuavo.pin_v_index], base_a, np.zeros(len(CONTACT_NAMES))]
     flag = np.ones(1) if landing else None
     for extra_names, values in ((FORCE_NAMES, f_W), (MOMENTUM_NAMES, h), ((LANDING_NAME,), flag)):
         if values is not None:
@@ -125,22 +125,15 @@ def msg_to_reference(kuavo: KuavoModel, msg: JointState) -> IkReference:
     rows = [index[name] for name in wanted]
     position, velocity = all_position[rows], all_velocity[rows]
     nj = len(kuavo.joint_names)
-    R_WB = pin.exp3(position[nj + 3 : nj + 6])
     q = np.zeros(kuavo.pin_model.nq)
     v = np.zeros(kuavo.pin_model.nv)
-    q[0:3] = position[nj : nj + 3]
-    q[3:7] = pin.Quaternion(R_WB).coeffs()
+    a = np.zeros(kuavo.pin_model.nv) if all_effort.size else None
+    effort = all_effort[rows][nj : nj + 6] if a is not None else None
+    base_from_wire(position[nj : nj + 6], velocity[nj : nj + 6], effort, q, v, a)
     q[kuavo.pin_q_index] = position[:nj]
-    v[0:3] = R_WB.T @ velocity[nj : nj + 3]
-    v[3:6] = R_WB.T @ velocity[nj + 3 : nj + 6]
     v[kuavo.pin_v_index] = velocity[:nj]
-    a = None
-    if all_effort.size:
-        effort = all_effort[rows]
-        a = np.zeros(kuavo.pin_model.nv)
-        a[0:3] = R_WB.T @ effort[nj : nj + 3]
-        a[3:6] = R_WB.T @ effort[nj + 3 : nj + 6]
-        a[kuavo.pin_v_index] = effort[:nj]
+    if a is not None:
+        a[kuavo.pin_v_index] = all_effort[rows][:nj]
     optional = {}
     for key, names in (("f_W", FORCE_NAMES), ("h", MOMENTUM_NAMES)):
         present = [name in index for name in names]

@@ -40,6 +40,24 @@ def test_reference_round_trip(kuavo):
     assert landing.landing and "phase/landing" in ik_codec.reference_to_msg(kuavo, 1.0, q, v, stance, landing=True).name
 
 
+def test_through_the_wire_is_what_a_receiver_decodes_bit_for_bit(kuavo):
+    """The in-process loop's stand-in for /ik/reference rounds as the message does, no more."""
+    from momentum_ik.reference_wire import through_the_wire
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = kuavo.random_configuration(rng)
+        v, a = rng.normal(size=16), rng.normal(size=16)
+        decoded = ik_codec.msg_to_reference(kuavo, ik_codec.reference_to_msg(kuavo, 1.0, q, v, np.ones(4, bool), a))
+        q_w, v_w, a_w = through_the_wire(q, v, a)
+        np.testing.assert_array_equal(q_w, decoded.q)
+        np.testing.assert_array_equal(v_w, decoded.v)
+        np.testing.assert_array_equal(a_w, decoded.a)
+        np.testing.assert_allclose(pin.difference(kuavo.pin_model, q, q_w), 0.0, atol=1e-12)
+        np.testing.assert_allclose(v_w, v, atol=1e-12)
+    assert through_the_wire(q, v, None)[2] is None
+
+
 def test_reference_rejections(kuavo):
     q, v = kuavo.q_nominal, np.zeros(16)
     good = ik_codec.reference_to_msg(kuavo, 1.0, q, v, np.ones(4, bool))
