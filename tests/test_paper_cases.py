@@ -104,7 +104,7 @@ def test_case2_lands_the_jumps_at_0_5_1_0_and_1_5_m_per_s(case2):
         # measured 0.22–0.24 / 0.45–0.47 / 0.64–0.67 m of the plans' 0.246 / 0.495 / 0.746 m (seed 0).
         # The second 1.5 m/s jump, from the first one's landing, went 0.631–0.660 m over seeds 0–3
         # (0.846–0.885 of its plan) and, since the in-process loop rounds as the node graph's
-        # messages do, 0.631 / 0.629 / 0.641 m for seeds 0–2 (0.845 / 0.843 / 0.859): its bound is
+        # messages do, 0.631 / 0.629 / 0.641 m for seeds 0–2 (0.846 / 0.843 / 0.859): its bound is
         # the seeds' range, 0.84, where the others keep 0.85.
         share = 0.84 if k == 7 else 0.85
         assert jump.distance > share * (plan.r[-1, 0] - plan.r[0, 0]), (name, jump.distance)
