@@ -17,10 +17,9 @@ touchdown is a touchdown). Between jumps the IK holds the standing posture.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -239,7 +238,7 @@ def run_jumps(
         _, reference = jump_ik.step(t, q, v, plan, dt, phase, decision.stance_feet)
         # What wbc_node decodes from /ik/reference (the base through its rotation vector).
         q_ref, v_ref, a_ref = through_the_wire(reference.q, reference.v, reference.a)
-        reference = dataclasses.replace(reference, q=q_ref, v=v_ref, a=a_ref)
+        reference = replace(reference, q=q_ref, v=v_ref, a=a_ref)
         try:
             tau = wbc.solve(q, v, reference).tau
         except WbcFailed:
