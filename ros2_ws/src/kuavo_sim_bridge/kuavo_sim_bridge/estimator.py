@@ -15,6 +15,11 @@ The filter follows the linear KF used by legged_control / MIT Cheetah:
 * measurements for each stance point i, with r_i = R_WB (p_B_ci(q) − p_B_imu):
   p_W_ci − p = r_i (leg kinematics), ṗ_W_ci = 0 ⇒ v = −(ω_W × r_i + R_WB J_B_ci(q) q̇),
   and the flat-ground height p_W_ci,z = 0;
+* optionally (``velocity_gate``), a point whose zero-velocity innovation fails a
+  χ² gate keeps only its position rows that tick: at push-off the heel lifts while the foot still reads contact, and
+  at touchdown the sole sinks 1–2 cm into MuJoCo's soft contact in 10 ms; trusted,
+  those "stationary" points put 0.1 m/s on the takeoff velocity and 3 cm on the
+  landing height (measured on Case 3's jump: 3.0 → 0.9 cm with the gate);
 * output: p_W_base = p − R_WB p_B_imu, v_W_base = v − ω_W × R_WB p_B_imu.
 
 Contact is the foot sensing's decision (both points of a foot share it); the
@@ -44,6 +49,17 @@ class EstimatorConfig:
         kinematic_position_noise: leg-kinematics position measurement [m].
         kinematic_velocity_noise: leg-kinematics velocity measurement [m/s].
         ground_height_noise: flat-ground height measurement [m].
+        velocity_gate: gate each stance point's zero-velocity innovation e: a point with
+            e S⁻¹ e beyond ``velocity_gate_chi2`` (S its 3 × 3 block of the innovation
+            covariance: lifting off, sinking into the ground at touchdown, slipping) gives no
+            velocity measurement that tick. Off by default: it brings the landing's estimate
+            3× closer to the truth, but the landing controllers, tuned on the ungated
+            estimate, land fewer of Case 2's jumps with it (README).
+        velocity_gate_chi2: the gate's bound; 16.27 is χ²(3)'s 99.9 % quantile.
+        velocity_gate_timeout: the longest a point's velocity is rejected in a row [s]; past it
+            the point is taken again until it passes the gate (a lasting disagreement is the
+            filter's own velocity error, which only these rows correct; measured on Case 2's
+            and Case 3's jumps: the longest legitimate rejection is 30 ticks, 60 ms).
     """
 
     accel_noise: float = 0.1
@@ -52,6 +68,9 @@ class EstimatorConfig:
     kinematic_position_noise: float = 0.005
     kinematic_velocity_noise: float = 0.05
     ground_height_noise: float = 0.005
+    velocity_gate: bool = False
+    velocity_gate_chi2: float = 16.27
+    velocity_gate_timeout: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -98,6 +117,8 @@ class BaseEstimator:
         self.p_B_imu = np.array(imu.pos, dtype=float)
         self.x = np.zeros(18)
         self.P = np.eye(18)
+        self.gated = np.zeros(self.N_POINTS, dtype=bool)  # velocity rows rejected last update
+        self._gated_for = np.zeros(self.N_POINTS)  # [s] rejected in a row
         self._q_cache: dict = {}
         self._h_cache: dict = {}
 
@@ -145,6 +166,22 @@ class BaseEstimator:
                 Q[6 + 3 * i : 9 + 3 * i, 6 + 3 * i : 9 + 3 * i] = sigma**2 * np.eye(3)
             self._q_cache[key] = Q
         return self._q_cache[key]
+
+    def _velocity_gate(self, innovation: np.ndarray, S: np.ndarray, active: np.ndarray, dt: float) -> np.ndarray:
+        """Rows to keep: all but the velocity rows of the points beyond ``velocity_gate_chi2``
+        (for at most ``velocity_gate_timeout`` in a row)."""
+        c = self.config
+        keep = np.ones(len(innovation), dtype=bool)
+        for j, point in enumerate(active):
+            rows = slice(7 * j + 3, 7 * j + 6)
+            e = innovation[rows]
+            if e @ np.linalg.solve(S[rows, rows], e) <= c.velocity_gate_chi2:
+                self._gated_for[point] = 0.0
+            elif self._gated_for[point] < c.velocity_gate_timeout:
+                keep[rows] = False
+                self.gated[point] = True
+                self._gated_for[point] += dt
+        return keep
 
     def _measurement(self, mask: tuple[bool, ...]) -> tuple[np.ndarray, np.ndarray]:
         """H and the measurement covariance for the stance points in ``mask`` (7 rows each)."""
@@ -207,6 +244,8 @@ class BaseEstimator:
         self.P = F @ self.P @ F.T + self._process_noise(dt, mask)
 
         # Correct with every stance point: relative position, zero velocity, ground height.
+        self.gated = np.zeros(self.N_POINTS, dtype=bool)
+        self._gated_for[~contact] = 0.0
         if any(mask):
             p_B, J_B = self._leg_kinematics(np.asarray(joint_position, dtype=float))
             r_W = (p_B - self.p_B_imu) @ R_WB.T  # (4, 3) IMU → contact point
@@ -216,6 +255,11 @@ class BaseEstimator:
             y = np.concatenate([np.concatenate([r_W[i], v_meas[i], (0.0,)]) for i in active])
             H, R_noise = self._measurement(mask)
             S = H @ self.P @ H.T + R_noise
+            if self.config.velocity_gate:
+                keep = self._velocity_gate(y - H @ self.x, S, active, dt)
+                if not keep.all():
+                    y, H, R_noise = y[keep], H[keep], R_noise[np.ix_(keep, keep)]
+                    S = H @ self.P @ H.T + R_noise
             K = np.linalg.solve(S, H @ self.P).T
             self.x = self.x + K @ (y - H @ self.x)
             self.P = self.P - K @ H @ self.P

@@ -4,12 +4,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorInputError
+from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig, EstimatorInputError
 from kuavo_sim_bridge.hold_controller import JointPdHold
 from kuavo_sim_bridge.simulation import Disturbance, KuavoSim
 
 
-def run(drop=0.0, push=None, ticks=1500):
+def run(drop=0.0, push=None, ticks=1500, config=None, kick=None):
     sim = KuavoSim()
     if drop:
         sim.data.qpos[2] += drop
@@ -18,9 +18,11 @@ def run(drop=0.0, push=None, ticks=1500):
     q_ref = sim.data.qpos[sim.kuavo.mj_qpos_index].copy()
     if push is not None:
         sim.add_disturbance(push)
-    est = BaseEstimator()
-    err_p, err_v = [], []
-    for _ in range(ticks):
+    est = BaseEstimator(config)
+    err_p, err_v, gated = [], [], []
+    for tick in range(ticks):
+        if kick is not None and tick == kick[0]:
+            est.x[3:6] += kick[1]  # the filter's velocity knocked off
         s = sim.sense()
         contact = np.repeat([s.feet["l_sole"].in_contact, s.feet["r_sole"].in_contact], 2)
         e = est.update(
@@ -28,7 +30,10 @@ def run(drop=0.0, push=None, ticks=1500):
         )
         err_p.append(e.p_W_base - s.truth.p_W_base)
         err_v.append(e.v_W_base - sim.data.qvel[0:3])
+        gated.append(est.gated.copy())
         sim.step(law.torques(q_ref, s.joints.position, s.joints.velocity))
+    if kick is not None:
+        return np.abs(err_p), np.abs(err_v), np.array(gated)
     return np.abs(err_p), np.abs(err_v)
 
 
@@ -55,6 +60,21 @@ def test_drop():
     assert err_p[500:, 2].max() < 0.003, err_p[500:].max(axis=0)
     assert err_p[500:, :2].max() < 0.005, err_p[500:].max(axis=0)
     assert err_v[500:].max() < 0.02, err_v[500:].max(axis=0)
+
+
+@pytest.mark.parametrize("gate", [True, False])
+def test_a_velocity_error_is_corrected_through_the_gate(gate):
+    """The filter's velocity knocked 0.3 m/s off per axis while standing: every point's
+    innovation fails the gate, and only those rows correct the horizontal velocity; the gate
+    lets them back in after ``velocity_gate_timeout``, so the error is gone within 1 s either
+    way (measured: below 0.03 m/s after 0.63 s gated, 0.56 s ungated; without the timeout
+    still 0.27 m/s after 1 s)."""
+    kick = 200
+    _, err_v, gated = run(ticks=800, config=EstimatorConfig(velocity_gate=gate), kick=(kick, (0.3, -0.3, 0.3)))
+    assert gated[kick].all() == gate
+    assert err_v[kick + 500 :].max() < 0.03, err_v[kick + 500 :].max(axis=0)
+    timeout = EstimatorConfig().velocity_gate_timeout
+    assert gated[kick:].sum(axis=0).max() * 0.002 < 2 * timeout
 
 
 def test_rejects_bad_input():
