@@ -3,7 +3,7 @@
 The jump is run once with the controllers on ground truth, so the motion does not depend on the
 estimator under test; its sensor frames are then replayed through the estimator with and without
 the stance points' velocity gate. At push-off the heel lifts while the foot still reads contact,
-and at touchdown the soles sink 1–2 cm into MuJoCo's soft contact within 10 ms: trusted as
+and at touchdown the soles sink up to 16 mm into MuJoCo's soft contact within 18 ms: trusted as
 stationary, those points put their motion on the base's velocity, and the flat-ground rows then
 carry it into the height. Measured (seed 1), gate on against off: landing height 1.1 against
 3.4 cm, horizontal 1.1 against 3.5 cm, vertical velocity 0.03 against 0.13 m/s, velocity in

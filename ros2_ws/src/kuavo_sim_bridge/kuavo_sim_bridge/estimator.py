@@ -16,10 +16,11 @@ The filter follows the linear KF used by legged_control / MIT Cheetah:
   p_W_ci − p = r_i (leg kinematics), ṗ_W_ci = 0 ⇒ v = −(ω_W × r_i + R_WB J_B_ci(q) q̇),
   and the flat-ground height p_W_ci,z = 0;
 * optionally (``velocity_gate``), a point whose zero-velocity innovation fails a
-  χ² gate keeps only its position rows that tick: at push-off the heel lifts while the foot still reads contact, and
-  at touchdown the sole sinks 1–2 cm into MuJoCo's soft contact in 10 ms; trusted,
-  those "stationary" points put 0.1 m/s on the takeoff velocity and 3 cm on the
-  landing height (measured on Case 3's jump: 3.0 → 0.9 cm with the gate);
+  χ² gate keeps only its position rows that tick: at push-off the heel lifts while
+  the foot still reads contact, and at touchdown the soles sink up to 16 mm into
+  MuJoCo's soft contact within 18 ms; trusted as fixed, those points put 0.1 m/s on
+  the takeoff velocity and 3 cm on the landing height (Case 3's 0.2 m jump replayed:
+  3.4 → 1.1 cm with the gate);
 * output: p_W_base = p − R_WB p_B_imu, v_W_base = v − ω_W × R_WB p_B_imu.
 
 Contact is the foot sensing's decision (both points of a foot share it); the
