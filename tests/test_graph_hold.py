@@ -19,6 +19,7 @@ from kuavo_bringup.ros_scenarios import (
     expectations,
     hold_graph_nodes,
     run_hold_scenario,
+    wait_for_recorded,
 )
 from kuavo_description.model import load_kuavo
 from kuavo_sim_bridge.codec import to_time
@@ -208,7 +209,8 @@ def test_kuavo_cmd_talks_to_a_running_graph(tmp_path):
 
 def test_sigterm_finalises_the_bag(tmp_path):
     """SIGTERM (as a process supervisor sends it) closes the bag: metadata.yaml is written."""
-    with recording_graph(tmp_path, 1.5) as graph:
+    with recording_graph(tmp_path, 0.0) as graph:
+        wait_for_recorded(graph, "/joint_states", 101)
         graph.processes["recorder_node"].send_signal(signal.SIGTERM)
         assert graph.processes["recorder_node"].wait(timeout=20) == 0, "\n".join(graph.output["recorder_node"][-20:])
     bag = tmp_path / "bag"

@@ -268,6 +268,36 @@ def wait_for_recorder_idle(graph: Graph, idle: float = 0.6, timeout: float = 30.
         graph.observer.destroy_subscription(sub)
 
 
+def wait_for_recorded(graph: Graph, topic: str, count: int, timeout: float = 60.0) -> int:
+    """Wait until the recorder reports (its /diagnostics) at least ``count`` messages of ``topic``; return its count.
+
+    A condition on the bag's content instead of a wall-clock wait: how many messages a second
+    of wall time brings depends on the machine's load.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    seen = [0]
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == RECORDER:
+                for kv in status.values:
+                    if kv.key == topic:
+                        seen[0] = max(seen[0], int(kv.value))
+
+    sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            graph.check_alive()
+            graph.spin(0.1)
+            if seen[0] >= count:
+                return seen[0]
+        raise GraphError(f"the recorder has {seen[0]} of {count} {topic} messages after {timeout:.0f} s")
+    finally:
+        graph.observer.destroy_subscription(sub)
+
+
 def _send_disturbance(graph: Graph, d: DisturbanceSpec) -> None:
     from kuavo_sim_bridge.codec import to_time
 
