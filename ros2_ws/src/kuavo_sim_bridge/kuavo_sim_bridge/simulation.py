@@ -200,6 +200,8 @@ class KuavoSim:
             self.data.xfrc_applied[base] = wrench
             mujoco.mj_step(self.model, self.data)
         self.data.xfrc_applied[base] = 0.0
+        if self.config.forward_before_sensing:
+            mujoco.mj_forward(self.model, self.data)  # sensors, contacts and frames at the new state
         self.disturbances = [d for d in self.disturbances if self.data.time < d.start_time + d.duration]
         self.tick += 1
         self.last_effort = tau

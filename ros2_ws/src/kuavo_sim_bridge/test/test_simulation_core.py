@@ -5,6 +5,7 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from kuavo_description.typed_config import ConfigError, from_dict
 from kuavo_sim_bridge.config import NoiseConfig, SimConfig
@@ -202,3 +203,42 @@ def test_stepping_clock_leaves_out_the_pauses_and_the_flush():
     clock.stop(115.0, 1.5)
     assert clock.totals(118.0, 1.5) == (5.0, 1.5)
     assert clock.rtf(118.0, 1.5) == pytest.approx(0.3)
+
+
+def _imu_misalignment(forward_before_sensing: bool) -> np.ndarray:
+    """Per tick of a spinning flight: the angle [rad] between the IMU's orientation and the
+    encoders' base orientation (qpos) carried to the IMU site."""
+    sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False), forward_before_sensing=forward_before_sensing))
+    lift_into_the_air(sim)
+
+    def base_rotation():
+        w, x, y, z = sim.data.qpos[3:7]
+        return Rotation.from_quat([x, y, z, w])
+
+    R_BS = base_rotation().inv() * Rotation.from_quat(sim.sense().imu.quat_WI_xyzw)
+    sim.add_disturbance(Disturbance(start_time=0.0, duration=0.1, torque_W=(0.0, 100.0, 0.0)))
+    errors = []
+    for _ in range(100):
+        sim.step(np.zeros(10))
+        imu = Rotation.from_quat(sim.sense().imu.quat_WI_xyzw)
+        errors.append(((base_rotation() * R_BS).inv() * imu).magnitude())
+    return np.array(errors)
+
+
+def test_forward_before_sensing_puts_the_imu_at_the_encoders_state():
+    """MuJoCo's post-step frames are one physics step old: spun up to ≈ 17 rad/s by the torque,
+    the IMU lags the encoders' base by 1 ms of rotation; with ``forward_before_sensing`` it agrees."""
+    lagging, current = _imu_misalignment(False), _imu_misalignment(True)
+    assert current.max() < 1e-9
+    assert lagging.max() > 5e-3  # measured 1.7e-2 rad
+
+
+def test_forward_before_sensing_leaves_the_physics_as_it_is():
+    runs = []
+    for on in (False, True):
+        sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False), forward_before_sensing=on))
+        sim.add_disturbance(Disturbance(start_time=0.1, duration=0.1, force_W=(60.0, 0.0, 0.0)))
+        hold(sim, 300)
+        runs.append((sim.data.qpos.copy(), sim.data.qvel.copy()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
