@@ -195,7 +195,10 @@ def test_kuavo_cmd_talks_to_a_running_graph(tmp_path):
         assert r.returncode == 2 and "values must be finite" in r.stderr, r.stderr
         r = kuavo_cmd("jump", "--rise", "0.2")  # an in-place jump's apex rise on linear.z
         assert r.returncode == 0, r.stderr
-        graph.spin(0.5)
+        deadline = time.monotonic() + 30  # delivery time depends on the machine's load
+        while not jump_commands and time.monotonic() < deadline:
+            graph.spin(0.1)
+        graph.spin(0.5)  # room for a second, wrong message
         assert [(m.linear.x, m.linear.y, m.linear.z) for m in jump_commands] == [(0.0, 0.0, 0.2)]
         r = kuavo_cmd("resume")
         assert r.returncode == 0 and '"success": true' in r.stdout, r.stdout + r.stderr

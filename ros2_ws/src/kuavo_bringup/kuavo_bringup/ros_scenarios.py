@@ -192,6 +192,39 @@ def write_logs(out: Path, output: dict[str, list[str]]) -> None:
 RECORDER = "recorder_node"
 
 
+def _watch_diagnostics(
+    graph: Graph,
+    on_status: Callable,
+    done: Callable[[], bool],
+    timeout: float,
+    failure: Callable[[], str],
+    check_alive: bool = True,
+) -> None:
+    """Feed each /diagnostics status to ``on_status`` until ``done()``.
+
+    Raises:
+        GraphError: ``failure()``'s message, when ``done()`` is still false after ``timeout`` s.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            on_status(status)
+
+    sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if check_alive:
+                graph.check_alive()
+            graph.spin(0.1)
+            if done():
+                return
+        raise GraphError(failure())
+    finally:
+        graph.observer.destroy_subscription(sub)
+
+
 def wait_for_matched(
     graph: Graph, expected: list[TopicExpectation], nodes: tuple[str, ...], timeout: float = 60.0
 ) -> None:
@@ -204,19 +237,16 @@ def wait_for_matched(
     the recorder and, under load, tick 0's input at the ik_node, whose missing reference then
     stalled the lockstep sim for its 30 s command timeout and gave that tick the fallback torque.
     """
-    from diagnostic_msgs.msg import DiagnosticArray
-
     wanted = {e.topic: e.publishers for e in expected if e.publishers > 0}
     matched: dict[str, dict[str, int]] = {}
 
-    def on_diag(msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name in nodes:
-                matched[status.name] = {
-                    kv.key.removeprefix("publishers:"): int(kv.value)
-                    for kv in status.values
-                    if kv.key.startswith("publishers:")
-                }
+    def on_status(status) -> None:
+        if status.name in nodes:
+            matched[status.name] = {
+                kv.key.removeprefix("publishers:"): int(kv.value)
+                for kv in status.values
+                if kv.key.startswith("publishers:")
+            }
 
     def short() -> dict[str, str]:
         missing = {n: "no diagnostics" for n in nodes if n not in matched}
@@ -228,44 +258,33 @@ def wait_for_matched(
                     missing[f"{node} {topic}"] = f"{topics.get(topic, 0)}/{count}"
         return missing
 
-    sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
-    try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            graph.check_alive()
-            graph.spin(0.1)
-            if not short():
-                return
-        raise GraphError(f"subscriptions have not matched their publishers after {timeout:.0f} s: {short()}")
-    finally:
-        graph.observer.destroy_subscription(sub)
+    _watch_diagnostics(
+        graph,
+        on_status,
+        lambda: not short(),
+        timeout,
+        lambda: f"subscriptions have not matched their publishers after {timeout:.0f} s: {short()}",
+    )
 
 
 def wait_for_recorder_idle(graph: Graph, idle: float = 0.6, timeout: float = 30.0) -> None:
     """Wait until the recorder's data count (its /diagnostics, without /diagnostics) stops growing for ``idle`` s."""
-    from diagnostic_msgs.msg import DiagnosticArray
-
     totals: list[tuple[float, int]] = []
 
-    def on_diag(msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name == "recorder_node":
-                total = sum(
-                    int(kv.value) for kv in status.values if kv.key.startswith("/") and kv.key != "/diagnostics"
-                )
-                if not totals or totals[-1][1] != total:
-                    totals.append((time.monotonic(), total))
+    def on_status(status) -> None:
+        if status.name == RECORDER:
+            total = sum(int(kv.value) for kv in status.values if kv.key.startswith("/") and kv.key != "/diagnostics")
+            if not totals or totals[-1][1] != total:
+                totals.append((time.monotonic(), total))
 
-    sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
-    try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            graph.spin(0.1)
-            if totals and time.monotonic() - totals[-1][0] > idle:
-                return
-        raise GraphError(f"recorder still busy after {timeout:.0f} s")
-    finally:
-        graph.observer.destroy_subscription(sub)
+    _watch_diagnostics(
+        graph,
+        on_status,
+        lambda: bool(totals) and time.monotonic() - totals[-1][0] > idle,
+        timeout,
+        lambda: f"recorder still busy after {timeout:.0f} s",
+        check_alive=False,
+    )
 
 
 def wait_for_recorded(graph: Graph, topic: str, count: int, timeout: float = 60.0) -> int:
@@ -274,28 +293,22 @@ def wait_for_recorded(graph: Graph, topic: str, count: int, timeout: float = 60.
     A condition on the bag's content instead of a wall-clock wait: how many messages a second
     of wall time brings depends on the machine's load.
     """
-    from diagnostic_msgs.msg import DiagnosticArray
-
     seen = [0]
 
-    def on_diag(msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name == RECORDER:
-                for kv in status.values:
-                    if kv.key == topic:
-                        seen[0] = max(seen[0], int(kv.value))
+    def on_status(status) -> None:
+        if status.name == RECORDER:
+            for kv in status.values:
+                if kv.key == topic:
+                    seen[0] = max(seen[0], int(kv.value))
 
-    sub = graph.subscribe(DiagnosticArray, "/diagnostics", on_diag)
-    try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            graph.check_alive()
-            graph.spin(0.1)
-            if seen[0] >= count:
-                return seen[0]
-        raise GraphError(f"the recorder has {seen[0]} of {count} {topic} messages after {timeout:.0f} s")
-    finally:
-        graph.observer.destroy_subscription(sub)
+    _watch_diagnostics(
+        graph,
+        on_status,
+        lambda: seen[0] >= count,
+        timeout,
+        lambda: f"the recorder has {seen[0]} of {count} {topic} messages after {timeout:.0f} s",
+    )
+    return seen[0]
 
 
 def _send_disturbance(graph: Graph, d: DisturbanceSpec) -> None:
