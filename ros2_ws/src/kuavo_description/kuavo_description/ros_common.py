@@ -9,6 +9,7 @@ from __future__ import annotations
 import faulthandler
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -206,6 +207,11 @@ def run_node(
     instead, while the executor may be dispatching; an ``ik_node`` once hung that way at the
     end of a graph run, deaf to SIGTERM, inside the events executor (a QoS event handler's
     ``__exit__``, its stack dump), until SIGKILL.
+
+    After a clean-up that returned, the process ends here (``os._exit(0)``, stdout and stderr
+    flushed): what is left is freeing rclpy's objects, and an ``ik_node`` once hung there, after
+    the bounded clean-up, with ``main`` as its only Python frame (a CI run on 12-23, its stack
+    dump), deaf to SIGTERM until SIGKILL. An exception still ends the process the usual way.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, request_stop)
@@ -232,6 +238,14 @@ def run_node(
             rclpy.try_shutdown()
         finally:
             faulthandler.cancel_dump_traceback_later()
+    _exit_without_destructors()
+
+
+def _exit_without_destructors() -> None:
+    """Exit 0 now, without running the remaining objects' finalisers (:func:`run_node`)."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    os._exit(0)
 
 
 class ReasonLog:

@@ -110,6 +110,41 @@ def test_a_node_whose_teardown_hangs_prints_its_stacks_and_exits_1():
     assert "most recent call first" in err and "in destroy_node" in err, err
 
 
+def test_a_node_exits_without_waiting_for_its_objects_finalisers():
+    """After its clean-up the process exits 0 at once: a finaliser that would block (as rclpy's
+    once did after the clean-up, deaf to signals) never runs."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    code = (
+        "import time\n"
+        "from rclpy.node import Node\n"
+        "from kuavo_description.ros_common import run_node, running\n"
+        "class Lingers(Node):\n"
+        "    def __init__(self):\n"
+        "        super().__init__('lingers')\n"
+        "    def __del__(self):\n"
+        "        time.sleep(120)\n"
+        "def ready(node, executor):\n"
+        "    print('ready', flush=True)\n"
+        "    while running():\n"
+        "        executor.spin_once(timeout_sec=0.1)\n"
+        "run_node(Lingers, on_exit=lambda node: print('exit', flush=True), run=ready)\n"
+    )
+    env = {**os.environ, "ROS_DOMAIN_ID": str(random.randint(100, 200))}
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0
+    assert out.strip() == "exit"
+
+
 def test_the_executor_follows_the_environment(monkeypatch):
     from rclpy.executors import SingleThreadedExecutor
 
