@@ -113,11 +113,6 @@ def test_a_node_whose_teardown_hangs_prints_its_stacks_and_exits_1():
 def test_a_node_exits_without_waiting_for_its_objects_finalisers():
     """After its clean-up the process exits 0 at once: a finaliser that would block (as rclpy's
     once did after the clean-up, deaf to signals) never runs."""
-    import os
-    import signal
-    import subprocess
-    import sys
-
     code = (
         "import time\n"
         "from rclpy.node import Node\n"
@@ -133,16 +128,33 @@ def test_a_node_exits_without_waiting_for_its_objects_finalisers():
         "        executor.spin_once(timeout_sec=0.1)\n"
         "run_node(Lingers, on_exit=lambda node: print('exit', flush=True), run=ready)\n"
     )
-    env = {**os.environ, "ROS_DOMAIN_ID": str(random.randint(100, 200))}
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
-    try:
-        assert proc.stdout.readline().strip() == "ready"
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        proc.kill()
-    assert proc.returncode == 0
+    status, out = _interrupted(code, "ready", timeout=30.0)
+    assert status == 0
     assert out.strip() == "exit"
+
+
+def _interrupted(code: str, first_line: str, env: dict[str, str] | None = None, timeout: float = 10.0):
+    """Run ``code`` (a script that calls ``run_node``) in a process of its own, on a domain of its
+    own; after its first line of output (which must be ``first_line``) send it SIGINT, and
+    return its exit status and the rest of its output."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import threading
+
+    env = {**os.environ, "ROS_DOMAIN_ID": str(random.randint(100, 200)), **(env or {})}
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
+    watchdog = threading.Timer(30.0, proc.kill)  # nothing printed: readline() returns "" instead of blocking
+    watchdog.start()
+    try:
+        assert proc.stdout.readline().strip() == first_line
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        watchdog.cancel()
+        proc.kill()
+    return proc.returncode, out
 
 
 def test_the_executor_follows_the_environment(monkeypatch):
@@ -169,12 +181,6 @@ def test_the_executor_follows_the_environment(monkeypatch):
 def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
     """``run_node`` on either executor fires timers and returns on SIGINT: the events executor's
     own ``spin()`` did neither (rclpy 7.1.5), so ``spin`` loops on ``spin_once``."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import threading
-
     from kuavo_description.ros_common import EXECUTOR_ENV
 
     code = (
@@ -191,18 +197,8 @@ def test_a_spun_node_runs_its_timers_and_stops_on_sigint(executor):
         "            print('five ticks', flush=True)\n"
         "run_node(Ticker, on_exit=lambda node: print('exit after', node.n, 'ticks', flush=True))\n"
     )
-    env = dict(os.environ, **{EXECUTOR_ENV: executor, "ROS_DOMAIN_ID": str(random.randint(100, 200))})
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
-    watchdog = threading.Timer(30.0, proc.kill)  # no ticks: readline() returns "" instead of blocking
-    watchdog.start()
-    try:
-        assert proc.stdout.readline().strip() == "five ticks"
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=10)
-    finally:
-        watchdog.cancel()
-        proc.kill()
-    assert proc.returncode == 0
+    status, out = _interrupted(code, "five ticks", env={EXECUTOR_ENV: executor})
+    assert status == 0
     assert out.startswith("exit after")
 
 
