@@ -293,22 +293,21 @@ def wait_for_recorded(graph: Graph, topic: str, count: int, timeout: float = 60.
     A condition on the bag's content instead of a wall-clock wait: how many messages a second
     of wall time brings depends on the machine's load.
     """
-    seen = [0]
+    seen = 0
 
     def on_status(status) -> None:
+        nonlocal seen
         if status.name == RECORDER:
-            for kv in status.values:
-                if kv.key == topic:
-                    seen[0] = max(seen[0], int(kv.value))
+            seen = max([seen, *(int(kv.value) for kv in status.values if kv.key == topic)])
 
     _watch_diagnostics(
         graph,
         on_status,
-        lambda: seen[0] >= count,
+        lambda: seen >= count,
         timeout,
-        lambda: f"the recorder has {seen[0]} of {count} {topic} messages after {timeout:.0f} s",
+        lambda: f"the recorder has {seen} of {count} {topic} messages after {timeout:.0f} s",
     )
-    return seen[0]
+    return seen
 
 
 def _send_disturbance(graph: Graph, d: DisturbanceSpec) -> None:
