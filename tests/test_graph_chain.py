@@ -65,8 +65,8 @@ def test_the_supervisor_starts_each_at_the_measured_touchdown(run, tmp_path):
     standing, chained = launches_by_kind(run.bag)
     np.testing.assert_allclose(standing, [0.5], atol=0.002)
     # A chained launch is the touchdown of the jump before it, not a stop and a new start: the
-    # supervisor's touchdown is the first contact held for its debounce (6 ms), the review's the
-    # first tick in contact.
+    # supervisor's phase turns to it once the first tick in contact (the touchdown, as the
+    # review finds it) has held for its debounce (6 ms).
     delay = np.asarray(chained) - [j["touchdown"] for j in jumps[:2]]
     assert np.all((delay >= 0.0) & (delay <= 0.006 + 0.002 + 1e-9)), delay
     plans = [plan for _, plan, _ in plans_from_bag(run.bag)]

@@ -121,8 +121,12 @@ class JumpSupervisor:
 
     Takeoff: no foot in contact for ``debounce`` seconds, no earlier than ``early`` before
     the plan's takeoff. Touchdown: a foot in contact for ``debounce`` seconds, no earlier
-    than ``min_flight`` after takeoff. MuJoCo's contacts flicker for a tick or two under the
-    launch's 2 m g push; without the debounce one flicker ended the push.
+    than ``min_flight`` after takeoff. MuJoCo's contacts flickered for a tick or two under the
+    launch's 2 m g push; without the debounce one flicker ended the push. The phase switches
+    when the debounce is over, but the event is dated at its first tick (``JumpRecord``'s
+    takeoff and touchdown, the plan's re-timing, a chained jump's start): dated at the
+    debounce's end, the plan ran 6 ms late through every flight and landing, and the landing
+    law's touchdown leg vector came from a CoM 6 ms further down its fall (1.2 cm at 2 m/s).
     """
 
     def __init__(
@@ -202,16 +206,18 @@ class JumpSupervisor:
         takeoff_time, touchdown_time = self.current.takeoff, self.current.touchdown
         if self.phase == "launch":
             if self._held(not contact.any(), t) and t >= takeoff_time - self.early:
-                self.phase, record.takeoff, self._since = "flight", t, None
-                self.shift = t - takeoff_time
+                onset = self._since
+                self.phase, record.takeoff, self._since = "flight", onset, None
+                self.shift = onset - takeoff_time
         elif self.phase == "flight":
-            if self._held(bool(contact.any()), t) and t - record.takeoff >= self.min_flight:
-                self.phase, record.touchdown, self._since = "landing", t, None
-                self.shift = t - touchdown_time  # the plan's landing starts now
+            if self._held(bool(contact.any()), t) and self._since - record.takeoff >= self.min_flight:
+                onset = self._since
+                self.phase, record.touchdown, self._since = "landing", onset, None
+                self.shift = onset - touchdown_time  # the plan's landing started at the onset
                 self.landed_feet = np.zeros(2, dtype=bool)
-                if self.queue and self.queue[0].at_touchdown:  # the next jump's launch starts now
+                if self.queue and self.queue[0].at_touchdown:  # the next jump's launch started then
                     chained = self.queue.pop(0)
-                    self._begin(QueuedJump.of(chained.name, chained.plan, t, chained.jump_id, True), t, com_height)
+                    self._begin(QueuedJump.of(chained.name, chained.plan, onset, chained.jump_id, True), t, com_height)
         elif self.phase == "landing" and t >= t_start + self.shift + plan.t[-1]:
             self.phase, self.current, self.active_since = "stance", None, math.nan
         if self.phase == "landing":

@@ -65,11 +65,16 @@ def test_phases_follow_measured_contact_and_retime_the_plan(plan):
     assert at(0.4).phase == "stance" and not at(0.4).active
     assert at(0.5).phase == "launch" and at(0.5).jump_id == 1 and at(0.5).active_since == 0.5
     record = supervisor.records[0]
-    # takeoff after the 6 ms debounce; the plan re-timed to it
-    assert record.takeoff == pytest.approx(measured_takeoff + 0.006, abs=1e-9)
-    assert at(record.takeoff).shift == pytest.approx(record.takeoff - takeoff, abs=1e-9)
-    assert record.touchdown == pytest.approx(measured_touchdown + 0.006, abs=1e-9)
-    landing = at(record.touchdown)
+    # takeoff at the first tick without contact, decided after the 6 ms debounce; the plan
+    # re-timed to the first tick (the phase switches at the debounce's end)
+    debounce = supervisor.debounce
+    assert record.takeoff == pytest.approx(measured_takeoff, abs=1e-9)
+    assert at(record.takeoff + debounce - DT).phase == "launch"
+    flight = at(record.takeoff + debounce)
+    assert flight.phase == "flight" and flight.shift == pytest.approx(record.takeoff - takeoff, abs=1e-9)
+    assert record.touchdown == pytest.approx(measured_touchdown, abs=1e-9)
+    assert at(record.touchdown + debounce - DT).phase == "flight"
+    landing = at(record.touchdown + debounce)
     assert landing.phase == "landing" and landing.shift == pytest.approx(record.touchdown - touchdown, abs=1e-9)
     np.testing.assert_array_equal(at(record.takeoff + 0.02).stance_feet, NONE)
     # in landing: the left foot is a stance foot, the right one once it came down, and it stays one
@@ -119,7 +124,7 @@ def test_a_chained_jump_starts_at_the_measured_touchdown_of_the_jump_before_it(p
     chained_plan = chained(plan)
     takeoff, touchdown = timeline(plan, 0.5)
     measured_touchdown = on_grid(touchdown + 0.03)  # late
-    second_takeoff = on_grid(measured_touchdown + 0.006 + plan.t[plan.spec.takeoff_knot])
+    second_takeoff = on_grid(measured_touchdown + plan.t[plan.spec.takeoff_knot])
 
     def contact(t):  # the first flight, the chained jump's stance, its flight, its landing
         airborne = on_grid(takeoff) <= t < measured_touchdown or second_takeoff <= t < second_takeoff + 0.4
@@ -130,15 +135,18 @@ def test_a_chained_jump_starts_at_the_measured_touchdown_of_the_jump_before_it(p
     assert queued.at_touchdown
     states = run(supervisor, contact, second_takeoff + 0.3)
     first, second = supervisor.records
-    assert first.touchdown == pytest.approx(measured_touchdown + 0.006, abs=1e-9)
-    # the chained jump became current on the touchdown tick, in its launch, its plan clock from then
+    assert first.touchdown == pytest.approx(measured_touchdown, abs=1e-9)
+    # the chained jump became current when the touchdown was decided (the debounce's end), in its
+    # launch, its plan clock from the touchdown's first tick
     assert second.name == "chained" and second.t_start == first.touchdown
     by_time = {round(s.stamp / DT): s for s in states}
-    at_touchdown = by_time[round(first.touchdown / DT)]
+    decided = first.touchdown + supervisor.debounce
+    at_touchdown = by_time[round(decided / DT)]
     assert at_touchdown.phase == "launch" and at_touchdown.jump_id == 2 and at_touchdown.shift == 0.0
-    assert at_touchdown.active_since == first.touchdown
+    assert at_touchdown.t_start == first.touchdown
+    assert at_touchdown.active_since == pytest.approx(decided, abs=1e-9)
     np.testing.assert_array_equal(at_touchdown.stance_feet, BOTH)
-    assert by_time[round((first.touchdown - DT) / DT)].phase == "flight"
+    assert by_time[round((decided - DT) / DT)].phase == "flight"
     assert second.takeoff is not None and second.takeoff >= second_takeoff
 
 

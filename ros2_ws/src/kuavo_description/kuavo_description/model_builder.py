@@ -246,7 +246,14 @@ def _mjcf_defaults(root: ET.Element, params: KuavoParameters) -> None:
         rgba="0.8 0.2 0.2 0.5",
     )
     foot = ET.SubElement(collision, "default", {"class": "foot_contact"})
-    ET.SubElement(foot, "geom", type="sphere", size=_f(params.foot.contact_radius), priority="1")
+    ET.SubElement(
+        foot,
+        "geom",
+        type="sphere",
+        size=_f(params.foot.contact_radius),
+        priority="1",
+        solimp=_v(params.foot.contact_solimp),
+    )
 
 
 def _mjcf_leg(parent: ET.Element, params: KuavoParameters, side: str) -> None:
@@ -342,13 +349,19 @@ def build_mjcf(params: KuavoParameters = KUAVO) -> str:
 
 
 def build_scene() -> str:
-    """``scene.xml``: the robot on a floor with light and sky (Menagerie layout)."""
+    """``scene.xml``: the robot on a floor with light and sky (Menagerie layout).
+
+    Friction on an elliptic cone with ``impratio`` 10 (MuJoCo's advice for legged contacts):
+    on the default pyramid with impratio 1 the friction forces are as soft as the normal ones,
+    and in the launch of a 1.5 m/s jump the feet slid back with 220–320 N of forward force
+    where the whole-body QP had asked for 460–560 N (μ = 0.8, its pyramid 0.7).
+    """
     return f"""<mujoco model="{ROBOT_NAME} scene">
   <!--{GENERATED_NOTE}-->
   <include file="kuavo.xml"/>
 
   <statistic center="0 0 0.6" extent="1.2"/>
-  <option timestep="0.001" integrator="implicitfast"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>

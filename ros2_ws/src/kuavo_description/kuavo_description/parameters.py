@@ -136,6 +136,14 @@ class FootSpec:
         contact_radius: radius of the heel/toe collision spheres [m].
         friction: sliding friction coefficient μ used by MuJoCo and the
             friction pyramids.
+        contact_solimp: MuJoCo's ``solimp`` (d_min, d_max, width [m]) of the heel/toe spheres:
+            the contact's impedance rises from d_min at first touch to d_max at ``width`` of
+            penetration, a sole that is soft at touch and firm under load. With MuJoCo's
+            default (0.9, 0.95, 0.001) the feet rocked heel-to-toe every 1–3 ms in the last
+            25 ms of every launch (two of the four points in contact, the tangential force
+            flipping between +130 and −240 N, ±60–100 N·m about the CoM), so the takeoff's
+            pitch momentum changed from seed to seed by ±0.2 N·m·s; with 0.5 at first touch the
+            four points stay down to the takeoff.
     """
 
     sole_depth: float = 0.045
@@ -143,6 +151,7 @@ class FootSpec:
     toe_x: float = 0.075
     contact_radius: float = 0.01
     friction: float = 0.8
+    contact_solimp: tuple[float, float, float] = (0.5, 0.95, 0.001)
 
 
 @dataclass(frozen=True)

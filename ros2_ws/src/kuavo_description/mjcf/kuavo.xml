@@ -32,7 +32,7 @@
       <default class="collision">
         <geom group="3" contype="1" conaffinity="0" condim="3" friction="0.8 0.005 0.0001" rgba="0.8 0.2 0.2 0.5" />
         <default class="foot_contact">
-          <geom type="sphere" size="0.01" priority="1" />
+          <geom type="sphere" size="0.01" priority="1" solimp="0.5 0.95 0.001" />
         </default>
       </default>
     </default>

@@ -3,7 +3,7 @@
   <include file="kuavo.xml"/>
 
   <statistic center="0 0 0.6" extent="1.2"/>
-  <option timestep="0.001" integrator="implicitfast"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>

@@ -24,4 +24,4 @@ sim_node:
     max_disturbance_torque: 200.0  # [N m]
     max_disturbance_duration: 2.0  # [s]
     contact_force_threshold: 20.0  # [N]
-    forward_before_sensing: false  # IMU and contacts at the encoders' state, not 1 physics step before (SimConfig)
+    forward_before_sensing: true  # IMU and contacts at the encoders' state, not 1 physics step before (SimConfig)

@@ -54,10 +54,10 @@ class SimConfig:
             so that the IMU, the foot wrenches and the ground truth's CoM and base rotation
             describe the state the encoders read. Off, they are what ``mj_step`` leaves: the
             state one physics step (1 ms at 1 kHz) before the encoders', MuJoCo's post-step
-            values. The physics is the same either way. Off by default for now: the closed
-            loop's gains were tuned on the lagging IMU, and with this on the in-place launches
-            leave with +0.1 to +0.3 N·m·s of pitch momentum that the stale gyro had hidden
-            (Case 3's peak tilt 15–22° against 7–13°, docs/closed_loop.md).
+            values. The physics is the same either way. Off, the stale gyro put the estimated
+            pitch momentum 0.4–1.2 N·m·s off the truth in the last 16 ms of a launch, and the
+            closed loop had been tuned on that error (docs/closed_loop.md); on by default since
+            the launch tracks the planned momentum (``WbcConfig.w_angular_momentum``).
     """
 
     physics_rate_hz: float = 1000.0
@@ -72,7 +72,7 @@ class SimConfig:
     max_disturbance_torque: float = 200.0
     max_disturbance_duration: float = 2.0
     contact_force_threshold: float = 20.0
-    forward_before_sensing: bool = False
+    forward_before_sensing: bool = True
 
     def __post_init__(self) -> None:
         if self.physics_rate_hz not in (1000.0, 2000.0):

@@ -199,9 +199,11 @@ class KuavoSim:
                     wrench[3:] += d.torque_W
             self.data.xfrc_applied[base] = wrench
             mujoco.mj_step(self.model, self.data)
-        self.data.xfrc_applied[base] = 0.0
         if self.config.forward_before_sensing:
-            mujoco.mj_forward(self.model, self.data)  # sensors, contacts and frames at the new state
+            # Sensors, contacts and frames at the new state, under the wrench of the last step
+            # (cleared first, the accelerometer missed a push for as long as it lasted).
+            mujoco.mj_forward(self.model, self.data)
+        self.data.xfrc_applied[base] = 0.0
         self.disturbances = [d for d in self.disturbances if self.data.time < d.start_time + d.duration]
         self.tick += 1
         self.last_effort = tau

@@ -180,7 +180,13 @@ class WbcConfig:
         w_joint: weight of the joint posture task (10 rows), the IK reference.
         w_force: regularisation of the contact forces around the previous tick's [1/N²].
         w_angular_momentum: weight of the centroidal angular-momentum rate task, when a
-            reference is given [1/(N·m)²] (0: off).
+            reference is given [1/(N·m)²] (0: off): k̇_des = A_k f_plan + k_p (h_ref − k), the
+            moment of the MPC's forces plus feedback on the measured momentum. With the MPC's
+            forces alone (0) the launches left with 0.1–0.4 N·m·s more pitch momentum than
+            planned in place (Case 3: touchdown 13–22° pitched forward, with the IMU at the
+            encoders' state) and 1.4 N·m·s less than planned at 1.0 m/s, where the robot fell.
+            100 puts the moment on a par with ``w_force_plan`` (levers of 0.1–0.6 m): Case 3's
+            takeoff momentum 0.12–0.22 N·m·s (plan 0.01), Case 2's first eight jumps within 23°.
         kp_angular_momentum: its gain [1/s].
         w_contact_soft: weight of the stance rows when the hard QP is infeasible and they are
             retried as a cost (0: no retry, the failure is raised) [1/(m/s²)²].
@@ -260,7 +266,7 @@ class WbcConfig:
     w_torso_flight_in_place: float = 10.0
     in_place_speed: float = 0.25
     w_torso_landing: float = 10.0
-    w_angular_momentum: float = 0.0
+    w_angular_momentum: float = 100.0
     w_contact_soft: float = 1e4
     kp_angular_momentum: float = 20.0
     kp_torso_position: float = 100.0

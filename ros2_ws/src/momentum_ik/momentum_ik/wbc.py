@@ -28,9 +28,12 @@ coordinates, like Pinocchio's free-flyer q̈.
 
 Centroidal angular momentum (``h_ref``, e.g. the MPC's): in stance its rate is the moment of
 the contact forces about the CoM, k̇ = Σ (p_i − c) × f_i, linear in f; the task asks for
-k̇_des = k_p^k (h_ref − k) with k = A_G,ang q̇ measured (momentum-based balance in the style of
-Lee & Goswami). Without it only the torso orientation controls the whole body's rotation, and
-the launch's 2 m g push left the robot with 0.5–2 N·m·s of pitch momentum at takeoff.
+k̇_des = A_k f_plan + k_p^k (h_ref − k) with k = A_G,ang q̇ measured (momentum-based balance in
+the style of Lee & Goswami): the moment of the MPC's forces ``f_W`` about the measured CoM
+when the reference carries them, plus feedback. Without that feed-forward the task pulled the
+moment toward k_p^k (h_ref − k) alone, against the forces the MPC had planned. Without the task
+(weight 0) only the planned forces and the torso orientation steer the whole body's rotation,
+and what the launch's 2 m g push does to the momentum beyond the plan stays (``WbcConfig``).
 
 Momentum conservation in flight ([36]): with no contact force, the floating-base rows read
 M_b q̈ + b_b = 0, which *is* ḣ_G = 0 (and ṗ_G = m g): the centroidal momentum's rate is the
@@ -366,11 +369,13 @@ class WholeBodyController:
         if mode.points and ref.h_ref is not None and c.w_angular_momentum > 0:
             # k̇ = Σ (p_i − c) × f_i = A_k f, with A_k = [skew(p_i − c) ...] (3 × n_f).
             k_meas = kin.A_G[3:] @ v
-            kdot_des = c.kp_angular_momentum * (np.asarray(ref.h_ref, dtype=float) - k_meas)
             A_k = np.zeros((3, mode.n_f))
             for m, i in enumerate(mode.points):
                 x, y, z = kin.p_W_contacts[i] - kin.p_W_com
                 A_k[:, 3 * m : 3 * m + 3] = [[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]
+            kdot_des = c.kp_angular_momentum * (np.asarray(ref.h_ref, dtype=float) - k_meas)
+            if ref.f_W is not None:  # feed-forward: the planned forces' moment about the measured CoM
+                kdot_des = kdot_des + A_k @ np.asarray(ref.f_W, dtype=float)[mode.points].reshape(-1)
             H[nv:, nv:] += c.w_angular_momentum * A_k.T @ A_k
             g[nv:] -= c.w_angular_momentum * A_k.T @ kdot_des
         for f in range(2):

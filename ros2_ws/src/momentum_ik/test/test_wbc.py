@@ -74,6 +74,35 @@ def test_angular_momentum_task_sets_the_moment_of_the_contact_forces(kuavo):
     assert err < 0.15, (moments[100.0], desired)  # a dominant weight gets most of it (measured 11 %)
 
 
+def test_angular_momentum_task_keeps_the_moment_of_the_planned_forces(kuavo):
+    """With the MPC's forces in the reference the task's k̇_des is their moment plus the feedback
+    (k̇_des = A_k f_plan + k_p (h_ref − k)): on plan (h_ref = k) a dominant weight keeps the
+    planned moment. Without the feed-forward it pulled the moment toward zero, against the
+    forces the MPC planned (the launch's pitch momentum came out short)."""
+    from dataclasses import replace
+
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    model, data = kuavo.pin_model, kuavo.pin_model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    c = pin.centerOfMass(model, data, q)
+    points = [data.oMf[f].translation for f in kuavo.contact_frame_ids]
+    weight = kuavo.total_mass * 9.81
+    f_plan = np.zeros((4, 3))
+    f_plan[:, 2] = weight / 4 + np.array([-40.0, 40.0, -40.0, 40.0])  # toe-heavy: a pitch moment
+    f_plan[:, 0] = 15.0
+    planned = sum(np.cross(p - c, f) for p, f in zip(points, f_plan, strict=True))
+    assert abs(planned[1]) > 5.0, planned
+    moments = {}
+    for w in (0.0, 1e4):
+        wbc = WholeBodyController(kuavo, replace(WbcConfig(), w_angular_momentum=w))
+        ref = WbcReference(q, v, np.zeros(16), STANCE, f_W=f_plan, h_ref=np.zeros(3))  # on plan: k = 0
+        for _ in range(20):
+            out = wbc.solve(q, v, ref)
+        moments[w] = sum(np.cross(p - c, f) for p, f in zip(points, out.f_W, strict=True))
+    np.testing.assert_allclose(moments[1e4], planned, atol=0.05 * np.linalg.norm(planned))
+    np.testing.assert_allclose(moments[0.0], planned, atol=0.3 * np.linalg.norm(planned))  # force-led either way
+
+
 def random_state(kuavo, rng):
     dq = np.zeros(16)
     dq[3:6] = rng.normal(0.0, 0.05, 3)
