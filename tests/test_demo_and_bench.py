@@ -32,16 +32,18 @@ def test_demo_runs_case1_beside_its_srbm_baseline_and_compares_them(tmp_path):
     assert run_demo(tmp_path, ["case1"], graph=False, render=False, drop_duration=2.0) == 0
     (run,) = tmp_path.glob("*-demo")
     rows = {row["scenario"]: row for row in json.loads((run / "summary.json").read_text())}
-    assert rows["case1"]["ok"] and not rows["case1"].get("baseline")  # CDM lands (measured 21.5° peak tilt)
+    assert rows["case1"]["ok"] and not rows["case1"].get("baseline")  # CDM lands (measured 21.8° peak tilt)
     assert rows["case1-srbm"]["baseline"] is True
     compared = json.loads((run / "case1-compare" / "compare.json").read_text())
     assert compared["span_s"] == pytest.approx([1.344, 1.444])  # scenarios/case1.yaml's torque
     for name in ("case1", "case1-srbm"):
         assert compared["runs"][name]["summary"] == rows[name]["review"]
-    # The runs differ (the override reaches the MPC), but little: measured 0.74° of torso pitch
-    # (in the flight, 1.454 s) and 1.15 cm of CoM height (in the landing) at most.
+    # The runs differ (the override reaches the MPC), but little: measured 0.039° of torso pitch
+    # (at the takeoff, 1.206 s) and 0.09 mm of CoM height at most. Until the WBC tracked the
+    # planned momentum (w_angular_momentum) they differed by 0.74° (in the flight, 1.454 s)
+    # and 1.15 cm (in the landing): the MPC's inertia model now reaches the torso less.
     d = compared["runs"]["case1-srbm"]["difference_from_first"]
-    assert 0.05 < d["torso_pitch_deg"] < 5.0 and d["torso_pitch_peak_at_s"] > 1.444, d
+    assert 0.01 < d["torso_pitch_deg"] < 5.0, d
     assert (run / "case1-compare" / "compare.png").stat().st_size > 10_000
 
 

@@ -5,9 +5,12 @@ estimator under test; its sensor frames are then replayed through the estimator 
 the stance points' velocity gate. At push-off the heel lifts while the foot still reads contact,
 and at touchdown the soles sink up to 16 mm into MuJoCo's soft contact within 18 ms: trusted as
 stationary, those points put their motion on the base's velocity, and the flat-ground rows then
-carry it into the height. Measured (seed 1), gate on against off: landing height 1.1 against
-3.4 cm, horizontal 1.1 against 3.5 cm, vertical velocity 0.03 against 0.13 m/s, velocity in
-flight 0.034 against 0.097 m/s.
+carry it into the height. Measured (seed 1), gate on against off: landing height 0.9 against
+3.1 cm, vertical velocity 0.04 against 0.12 m/s, horizontal error added in the landing 0.05
+against 0.20 cm. The flight's velocity error (0.031 m/s either way) drifts the horizontal
+estimate 1.2 cm before any stance point can correct it (1.78 / 1.92 cm in the landing). Until
+the sole contacts' ``solimp`` (``kuavo_description.parameters.FootSpec``) the ungated flight
+velocity was 0.097 m/s off (0.034 gated) and the horizontal landing error 3.5 cm (1.1 gated).
 """
 
 import numpy as np
@@ -69,9 +72,13 @@ def errors(recorded, config):
     t, dp, dv = replay(frames, config)
     landing = (t >= touchdown) & (t < touchdown + AFTER_TOUCHDOWN)
     flight = (t > takeoff + AFTER_TAKEOFF) & (t < touchdown)
+    at_touchdown = np.flatnonzero(landing)[0]
     return {
         "landing_height": dp[landing, 2].max(),
         "landing_horizontal": dp[landing, :2].max(),
+        # what the landing adds to the horizontal error the flight brought (the stance points'
+        # velocities act from the touchdown on; in flight nothing corrects the drift)
+        "landing_horizontal_added": dp[landing, :2].max() - dp[at_touchdown, :2].max(),
         "landing_vertical_velocity": dv[landing, 2].max(),
         "flight_velocity": dv[flight].max(),  # what the landing law acts on
     }
@@ -84,7 +91,7 @@ def test_the_gate_keeps_the_landing_within_a_centimetre(recorded):
     e = errors(recorded, GATED)
     assert e["flight_velocity"] < 0.05, e
     assert e["landing_height"] < 0.015, e
-    assert e["landing_horizontal"] < 0.015, e
+    assert e["landing_horizontal_added"] < 0.01, e
     assert e["landing_vertical_velocity"] < 0.05, e
 
 
@@ -93,5 +100,7 @@ def test_without_the_gate_the_sinking_soles_lift_the_estimate(recorded):
     gated, trusting = errors(recorded, GATED), errors(recorded, EstimatorConfig())
     assert trusting["landing_height"] > 0.025, trusting
     assert trusting["landing_vertical_velocity"] > 0.1, trusting
-    for key in gated:
+    for key in ("landing_height", "landing_vertical_velocity", "landing_horizontal_added"):
         assert gated[key] < 0.6 * trusting[key], (key, gated, trusting)
+    for key in ("landing_horizontal", "flight_velocity"):  # set before the touchdown: alike
+        assert gated[key] <= trusting[key] + 1e-3, (key, gated, trusting)

@@ -101,8 +101,8 @@ def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):
     # Both count from the first unloaded (loaded) tick; the supervisor decides after its debounce.
     offsets = jump["takeoff"] - record.takeoff, jump["touchdown"] - record.touchdown
     print(f"review - supervisor: takeoff {offsets[0]:+.4f} s, touchdown {offsets[1]:+.4f} s")
-    assert abs(jump["takeoff"] - record.takeoff) <= 0.004, (jump, record)
-    assert abs(jump["touchdown"] - record.touchdown) <= 0.004, (jump, record)
+    assert abs(jump["takeoff"] - record.takeoff) <= 0.002, (jump, record)  # measured 0
+    assert abs(jump["touchdown"] - record.touchdown) <= 0.002, (jump, record)  # measured 0
     assert abs(jump["com_rise"] - (record.com_apex - record.com_height_before)) < 0.003
     assert abs(jump["foot_clearance"] - record.foot_clearance) < 1e-3
     assert jump["landed"] and summary["all_landed"] and not summary["fallen"] and summary["standing_still_at_end"]
