@@ -33,11 +33,13 @@ def trace(recorded):
 
 def test_the_robot_launches_and_flies(trace):
     jump = trace.jumps[0]
-    assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25  # plan takeoff 1.2 s; measured 1.208 s
+    assert (
+        jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25
+    )  # plan takeoff 1.2 s; measured 1.202 s (1.208 s before 12-24)
     flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
-    assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.306 s; plan 0.3 s)
-    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.090 m (plan: 0.101 m)
-    assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.118 m)
+    assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.294 s; plan 0.3 s)
+    assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.094 m (plan: 0.101 m)
+    assert trace.sole_height.min(axis=1).max() > 0.08  # both feet off the ground (measured 0.103 m)
 
 
 def test_the_launch_leans_no_more_than_the_plan(trace):
@@ -50,7 +52,7 @@ def test_the_launch_leans_no_more_than_the_plan(trace):
     plan_launch_tilt = plan_tilt[plan.t <= plan.spec.launch_duration].max()  # 8.8°
     launch = trace.phase == PHASES.index("launch")
     assert launch.sum() > 300
-    # measured 7.6°; 4.8° while the WBC's kinematic tasks outweighed the MPC's forces (with
+    # measured 7.7°; 4.8° while the WBC's kinematic tasks outweighed the MPC's forces (with
     # the IK's k_R = 10), 7.4° while the plan leaned the torso 19°
     assert trace.tilt_deg[launch].max() < plan_launch_tilt
     assert np.median(trace.mpc_time) > 0  # one real-time iteration every 10 ms
@@ -59,7 +61,7 @@ def test_the_launch_leans_no_more_than_the_plan(trace):
 def test_the_robot_lands_and_stands_still(trace):
     jump = trace.jumps[0]
     assert not trace.fallen and jump.landed and jump.touchdown is not None
-    # measured 7.6° (the launch's; 5.7° from takeoff on, 4.4° in flight); 9.1° before the IK's
+    # measured 7.7° (the launch's; 4.0° from takeoff on and in flight; 5.7° and 4.4° before 12-24); 9.1° before the IK's
     # landing gain k_R_landing went from 1 to 3; 12.1° before the torso led the landing and the in-place
     # flight (5.0° in flight), 16.3° before the force-led WBC (16.2° in flight; 18.7° while
     # the plan leaned the torso 19°). It was < 15°
@@ -69,9 +71,9 @@ def test_the_robot_lands_and_stands_still(trace):
     assert trace.tilt_deg.max() < 10.0
     end = trace.t > trace.t[-1] - 0.3
     assert trace.contact[end].all()  # both feet down for the last 0.3 s
-    assert trace.tilt_deg[end].max() < 2.0  # measured 0.12° (0.53° with k_R_landing 1)
+    assert trace.tilt_deg[end].max() < 2.0  # measured 1.41° (0.12° before 12-24, 0.53° with k_R_landing 1)
     speed = np.linalg.norm(np.diff(trace.p_W_com[end], axis=0), axis=1) / 0.002
-    assert speed.max() < 0.05  # measured 0.0002 m/s
+    assert speed.max() < 0.05  # measured 0.0055 m/s (0.0002 before 12-24)
 
 
 def test_the_bag_of_the_run_reviews_to_the_same_jump(recorded, tmp_path):
