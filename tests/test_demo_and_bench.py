@@ -142,6 +142,7 @@ def test_scenario_files_load_and_typos_are_errors(tmp_path):
     assert len(case2.jumps) >= 10 and case2.noise  # at least 10 consecutive jumps
     case3 = load_scenario("case3").scenario
     assert case3.jumps == ("in_place_0.2",) * 3 and case3.noise
+    assert load_scenario("case3_26cm").scenario.estimator_overrides == {"velocity_gate": True}
     bad = tmp_path / "bad.yaml"
     bad.write_text("jumps: [in_place]\nnosie: true\n")
     with pytest.raises(ConfigError, match="nosie"):
@@ -149,6 +150,14 @@ def test_scenario_files_load_and_typos_are_errors(tmp_path):
     bad.write_text("jumps: [in_place]\ndisturbances: [{start_time: 1.0, duration: 0.1, torque: [0, 1, 0]}]\n")
     with pytest.raises(ConfigError, match="disturbances"):
         load_scenario(bad)
+
+
+def test_a_typo_in_the_estimator_overrides_is_an_error():
+    from kuavo_bringup.jump_loop import JumpScenario, run_jumps
+    from kuavo_description.typed_config import ConfigError
+
+    with pytest.raises(ConfigError, match="velocity_gates"):
+        run_jumps(JumpScenario(estimator_overrides={"velocity_gates": True}, duration=0.01))
 
 
 def test_bench_quick_writes_json(tmp_path):

@@ -47,6 +47,23 @@ def test_case3_three_noisy_in_place_jumps_all_land(case3):
     assert standing_still(case3)
 
 
+def test_case3_at_24_cm_all_land():
+    """Case 3 nearer the hardware's ≈ 0.28 m: ``scenarios/case3_24cm.yaml``, three of the
+    library's in_place_0.24 (0.24 m ballistic apex rise, 0.45 s of flight), noise on, seed 0.
+    The scenario turns the estimator's velocity gate on. Measured, seeds 0–8: 27 of 27 land, 9 of
+    9 standing still; CoM rise 0.220–0.224 m, foot clearance 0.235–0.252 m, distance −0.010 to
+    −0.021 m, peak tilt 14.7–17.7° (the plan's own 12.0°)."""
+    trace = run_jumps(load_scenario("case3_24cm").scenario)
+    assert len(trace.jumps) == 3 and not trace.fallen
+    for jump in trace.jumps:
+        assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
+        assert jump.com_apex - jump.com_height_before > 0.20
+        assert jump.foot_clearance > 0.20
+        assert abs(jump.distance) < 0.05
+    assert trace.tilt_deg.max() < 20.0
+    assert standing_still(trace)
+
+
 @pytest.fixture(scope="module")
 def case1():
     return run_jumps(load_scenario("case1").scenario)

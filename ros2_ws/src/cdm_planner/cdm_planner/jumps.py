@@ -103,6 +103,16 @@ IN_PLACE = JumpSpec("in_place", takeoff_velocity_x=0.0, apex_rise=0.10, flight_d
 # 0.3 s, 0.12 and 0.18 m were infeasible. The in-place command (/cmd_jump 0) keeps ``in_place``,
 # the first in-place entry (Case 1's jump).
 IN_PLACE_HIGH = JumpSpec("in_place_0.2", takeoff_velocity_x=0.0, apex_rise=0.20, flight_duration=0.4)
+# Higher in-place jumps toward Fig. 8's 0.28 m (scenarios case3_24cm, case3_26cm). At 0.45 s of
+# flight (g T² / 8 = 0.25 m) the apex fixes the takeoff height: 0.26 m takes off with the knees
+# at −31°, 0.28 m on straight legs (−15 to −18°), which IPOPT reached only at twice the cost
+# (2418–2492 against 1133, sagittal or not, cold or continued from 0.26 m, 12 or 15 m/s² of
+# launch acceleration), the hips at the 0.9 τ_max bound and the torso swung 18–33° in flight;
+# the robot fell on landing. With 0.5 s of flight IPOPT did not converge in 3000 iterations.
+IN_PLACE_HIGHER = (
+    JumpSpec("in_place_0.24", takeoff_velocity_x=0.0, apex_rise=0.24, flight_duration=0.45),
+    JumpSpec("in_place_0.26", takeoff_velocity_x=0.0, apex_rise=0.26, flight_duration=0.45),
+)
 FORWARD = (
     *(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5)),
     # With the 0.3 s flight and the orientation cost alone, the 2.0 m/s plan pitched the torso
@@ -140,4 +150,4 @@ CHAINED = (
     _chained("chained_2.0", 2.0, "forward_1.5"),
     _chained("chained_1.5_after_2.0", 1.5, "chained_2.0"),
 )
-LIBRARY = (IN_PLACE, IN_PLACE_HIGH, *FORWARD, *CHAINED)
+LIBRARY = (IN_PLACE, IN_PLACE_HIGH, *IN_PLACE_HIGHER, *FORWARD, *CHAINED)

@@ -150,6 +150,136 @@ entries:
     flight_distance: -3.5e-05
     final_x: -0.001365
 - spec:
+    name: in_place_0.24
+    takeoff_velocity_x: 0.0
+    apex_rise: 0.24
+    launch_duration: 0.7
+    flight_duration: 0.45
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: null
+    sagittal: false
+    start_from: null
+  file: in_place_0.24.npz
+  sha256: f7c3cac79be290e01239832446a353216fefb3639712d846b625f79b4de7ae3a
+  solver:
+    status: Solve_Succeeded
+    iterations: 24
+    wall_time_s: 27.084
+    cost: 1045.3236798693715
+  torque_peak_ratio:
+    l_hip_yaw: 0.0
+    l_hip_roll: 0.0
+    l_hip_pitch: 0.2743
+    l_knee_pitch: 0.6616
+    l_ankle_pitch: 0.4586
+    r_hip_yaw: 0.0
+    r_hip_roll: 0.0
+    r_hip_pitch: 0.2743
+    r_knee_pitch: 0.6616
+    r_ankle_pitch: 0.4586
+  verification:
+    linear_dynamics: 2.27e-13
+    angular_dynamics: 3.69e-13
+    integration: 2.57e-13
+    configuration: 4.31e-13
+    momentum: 2.84e-13
+    com: 8.41e-13
+    contact_points: 5.52e-14
+    stance_slip: 2.15e-12
+    flight_force: 1.04e-10
+    pyramid: 0.0
+    friction: -2.96e-11
+    beta_negative: -1.17e-11
+    force_limit: -1660.0
+    xi_margin: 1.25e-08
+    joint_limit: 2.09e-08
+    torque_ratio: 0.662
+    quaternion_norm: 1.02e-14
+    tilt: 12.0
+    takeoff_velocity_error: 1.62e-16
+    apex_rise_error: 9.2e-13
+  base_wrench_max:
+  - 463.023
+  - 0.0
+  - 400.506
+  - 0.0
+  - 26.768
+  - 0.0
+  targets:
+    takeoff_velocity_x: 0.0
+    takeoff_velocity_z: 2.207495
+    apex_rise: 0.24
+    peak_com_rise: 0.239324
+    foot_clearance: 0.21272
+    flight_distance: 1.0e-06
+    final_x: -0.002536
+- spec:
+    name: in_place_0.26
+    takeoff_velocity_x: 0.0
+    apex_rise: 0.26
+    launch_duration: 0.7
+    flight_duration: 0.45
+    horizon: 2.0
+    dt: 0.05
+    max_tilt_deg: null
+    sagittal: false
+    start_from: null
+  file: in_place_0.26.npz
+  sha256: 46dadbc050f250eb41ebb245d5f6276bb418e2fb034bbd6563f40063cc1b6838
+  solver:
+    status: Solve_Succeeded
+    iterations: 20
+    wall_time_s: 2.52
+    cost: 1132.8710908968617
+  torque_peak_ratio:
+    l_hip_yaw: 0.0
+    l_hip_roll: 0.0
+    l_hip_pitch: 0.34
+    l_knee_pitch: 0.7022
+    l_ankle_pitch: 0.2423
+    r_hip_yaw: 0.0
+    r_hip_roll: 0.0
+    r_hip_pitch: 0.34
+    r_knee_pitch: 0.7022
+    r_ankle_pitch: 0.2423
+  verification:
+    linear_dynamics: 1.71e-13
+    angular_dynamics: 2.13e-14
+    integration: 4.44e-16
+    configuration: 9.78e-16
+    momentum: 1.42e-14
+    com: 3.33e-16
+    contact_points: 1.13e-15
+    stance_slip: 7.26e-16
+    flight_force: 1.96e-14
+    pyramid: 0.0
+    friction: 1.68e-14
+    beta_negative: 7.22e-15
+    force_limit: -1720.0
+    xi_margin: -0.0217
+    joint_limit: 2.09e-08
+    torque_ratio: 0.702
+    quaternion_norm: 2.22e-16
+    tilt: 15.0
+    takeoff_velocity_error: 6.15e-19
+    apex_rise_error: 5.55e-17
+  base_wrench_max:
+  - 589.201
+  - 0.0
+  - 554.38
+  - 0.0
+  - 31.156
+  - 0.0
+  targets:
+    takeoff_velocity_x: -0.0
+    takeoff_velocity_z: 2.208542
+    apex_rise: 0.26
+    peak_com_rise: 0.260278
+    foot_clearance: 0.228566
+    flight_distance: -5.5e-05
+    final_x: -0.001875
+- spec:
     name: forward_0.5
     takeoff_velocity_x: 0.5
     apex_rise: null

@@ -222,8 +222,10 @@ def test_nearest_entry_is_of_the_same_kind(library):
     assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=1.3)).spec.name == "forward_1.5"
     assert library.nearest(dataclasses.replace(forward, takeoff_velocity_x=0.1)).spec.name == "forward_0.5"
     assert library.nearest(LIBRARY[0]).spec.name == LIBRARY[0].name
-    # in place: the nearest apex rise, ties to the first listed (in_place 0.10 m, in_place_0.2 0.20 m)
-    rises = {0.11: "in_place", 0.15: "in_place", 0.16: "in_place_0.2", 0.28: "in_place_0.2"}
+    # in place: the nearest apex rise, ties to the first listed (in_place 0.10 m, in_place_0.2 0.20 m,
+    # in_place_0.24, in_place_0.26)
+    rises = {0.11: "in_place", 0.15: "in_place", 0.16: "in_place_0.2", 0.21: "in_place_0.2", 0.23: "in_place_0.24"}
+    rises |= {0.28: "in_place_0.26"}
     for rise, name in rises.items():
         assert library.nearest(dataclasses.replace(LIBRARY[0], apex_rise=rise)).spec.name == name, rise
 

@@ -54,13 +54,13 @@ def test_bad_apex_rises_are_rejected_with_the_reason(vx, rise, match):
 
 @pytest.mark.parametrize("rise", [0.05, 0.3])
 def test_an_apex_rise_outside_the_library_is_rejected(online, rise):
-    with pytest.raises(CommandRejected, match=r"outside the library's in-place range \[0.1, 0.2\] m"):
+    with pytest.raises(CommandRejected, match=r"outside the library's in-place range \[0.1, 0.26\] m"):
         online.spec_for(0.0, 0.0, rise)
 
 
 def test_an_apex_rise_picks_the_in_place_jump_and_its_flight(online):
     in_place = [e.spec for e in online.library.entries if e.spec.apex_rise is not None]
-    assert [s.name for s in in_place] == ["in_place", "in_place_0.2"]
+    assert [s.name for s in in_place] == ["in_place", "in_place_0.2", "in_place_0.24", "in_place_0.26"]
     for spec in in_place:  # the library's pairs are the ballistic ones
         assert ballistic_flight_duration(spec.apex_rise, spec.dt) == pytest.approx(spec.flight_duration, abs=1e-12)
         assert online.spec_for(0.0, 0.0, spec.apex_rise) == spec

@@ -36,6 +36,8 @@ from cdm_planner.supervisor import PHASES, JumpRecord, JumpSupervisor
 from kuavo_bringup import outcome
 from kuavo_bringup.stand_loop import EstimatedState, make_sim
 from kuavo_description.model import KuavoModel, load_kuavo, tilt_deg
+from kuavo_description.typed_config import from_dict
+from kuavo_sim_bridge.estimator import EstimatorConfig
 from kuavo_sim_bridge.simulation import Disturbance
 from momentum_ik.ik_controller import CentroidalIkController
 from momentum_ik.jump_stage import JumpIk
@@ -60,6 +62,7 @@ class JumpScenario:
         (a debugging aid; off in every scenario of the paper).
     duration: stop after this sim time [s] (None: when the last plan and its rest are over).
     wbc_overrides, cmik_overrides, landing_overrides: fields of WbcConfig / CmikConfig / LandingGains to change.
+    estimator_overrides: fields of the state estimator's EstimatorConfig to change (e.g. ``velocity_gate``).
     force_feedforward: phases in which the WBC tracks the MPC's contact forces (``w_force_plan``).
     momentum_task: phases in which the WBC tracks the plan's angular momentum (``w_angular_momentum``).
     ik_follows_measured: phases in which the IK's configuration relaxes toward the measured one
@@ -80,6 +83,7 @@ class JumpScenario:
     wbc_overrides: dict = field(default_factory=dict)
     cmik_overrides: dict = field(default_factory=dict)
     landing_overrides: dict = field(default_factory=dict)
+    estimator_overrides: dict = field(default_factory=dict)
     force_feedforward: tuple[str, ...] = ("launch", "landing")
     momentum_task: tuple[str, ...] = ("launch", "landing")
     ik_follows_measured: tuple[str, ...] = ("landing",)
@@ -184,7 +188,7 @@ def run_jumps(
     wbc = WholeBodyController(kuavo, _config("WbcConfig", s.wbc_overrides))
 
     frame = sim.sense()
-    estimated = EstimatedState(kuavo, dt, frame)
+    estimated = EstimatedState(kuavo, dt, frame, from_dict(EstimatorConfig, s.estimator_overrides))
 
     def measure(frame):
         q, v = estimated.update(frame)  # the estimator runs either way, so traces match
@@ -318,7 +322,6 @@ def run_jumps(
 
 
 def _config(name: str, overrides: dict):
-    from kuavo_description.typed_config import from_dict
     from momentum_ik import config
 
     return from_dict(getattr(config, name), overrides)

@@ -15,7 +15,7 @@ import numpy as np
 
 from kuavo_description.model import KuavoModel, load_kuavo, tilt_deg
 from kuavo_sim_bridge.config import NoiseConfig, SimConfig
-from kuavo_sim_bridge.estimator import BaseEstimator
+from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig
 from kuavo_sim_bridge.simulation import Disturbance, KuavoSim, SensorFrame
 from momentum_ik.cmik import CentroidalTarget, SimplifiedCmik
 from momentum_ik.config import CmikConfig, WbcConfig
@@ -117,9 +117,9 @@ def make_sim(
 class EstimatedState:
     """The state estimator fed from the sim's sensor frames; Pinocchio (q, v) for the controllers."""
 
-    def __init__(self, kuavo: KuavoModel, dt: float, frame: SensorFrame) -> None:
+    def __init__(self, kuavo: KuavoModel, dt: float, frame: SensorFrame, config: EstimatorConfig | None = None) -> None:
         self.kuavo, self.dt = kuavo, dt
-        self.estimator = BaseEstimator(kuavo=kuavo)
+        self.estimator = BaseEstimator(config, kuavo=kuavo)
         self.estimator.reset(frame.joints.position, frame.imu.quat_WI_xyzw)
 
     def update(self, frame: SensorFrame) -> tuple[np.ndarray, np.ndarray]:
