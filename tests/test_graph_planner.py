@@ -75,7 +75,7 @@ def test_planner_node_publishes_a_plan_for_a_valid_command_only():
     assert last["rejected"] == "3" and last["published"] == "1" and last["failed"] == "0", last
     assert "outside the supported range" in "\n".join(graph.output["planner_node"])
     assert "non-finite" in "\n".join(graph.output["planner_node"])
-    assert "outside the library's in-place range [0.1, 0.2] m" in "\n".join(graph.output["planner_node"])
+    assert "outside the library's in-place range [0.1, 0.26] m" in "\n".join(graph.output["planner_node"])
 
 
 def test_with_chain_jumps_a_command_during_a_flight_starts_at_its_touchdown():
