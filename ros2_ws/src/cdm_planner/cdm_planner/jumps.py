@@ -106,8 +106,8 @@ IN_PLACE_HIGH = JumpSpec("in_place_0.2", takeoff_velocity_x=0.0, apex_rise=0.20,
 # Higher in-place jumps toward Fig. 8's 0.28 m (scenarios case3_24cm, case3_26cm). At 0.45 s of
 # flight (g T² / 8 = 0.25 m) the apex fixes the takeoff height: 0.26 m takes off with the knees
 # at −31°, 0.28 m on straight legs (−15 to −18°), which IPOPT reached only at twice the cost
-# (2418–2492 against 1133, sagittal or not, cold or continued from 0.26 m, 12 or 15 m/s² of
-# launch acceleration), the hips at the 0.9 τ_max bound and the torso swung 18–33° in flight;
+# (2095–2492 against 1133, sagittal or not, cold or continued from 0.26 m, 12 to 18 m/s² of
+# launch acceleration), the hips at the 0.9 τ_max bound and the torso swung 29–33° in flight;
 # the robot fell on landing. With 0.5 s of flight IPOPT did not converge in 3000 iterations.
 IN_PLACE_HIGHER = (
     JumpSpec("in_place_0.24", takeoff_velocity_x=0.0, apex_rise=0.24, flight_duration=0.45),
