@@ -33,9 +33,8 @@ def trace(recorded):
 
 def test_the_robot_launches_and_flies(trace):
     jump = trace.jumps[0]
-    assert (
-        jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25
-    )  # plan takeoff 1.2 s; measured 1.202 s (1.208 s before 12-24)
+    # plan takeoff 1.2 s; measured 1.202 s (1.208 s before 12-24)
+    assert jump.takeoff is not None and 1.15 <= jump.takeoff <= 1.25
     flight = (trace.phase == PHASES.index("flight")) & ~trace.contact.any(axis=1)
     assert flight.sum() * 0.002 >= 0.25  # both feet in the air (measured 0.294 s; plan 0.3 s)
     assert trace.p_W_com[:, 2].max() - jump.com_height_before > 0.08  # measured 0.094 m (plan: 0.101 m)
