@@ -11,6 +11,7 @@ paper's claim, so the day it passes the suite says so (README, "The paper's case
 eight jumps (0.5, 1.0 and 1.5 m/s) are a test of their own.
 """
 
+import numpy as np
 import pytest
 
 from kuavo_bringup.jump_loop import run_jumps, standing_still
@@ -173,11 +174,44 @@ def test_case2_continuous_lands_its_jumps_at_0_5_and_1_0_m_per_s_and_the_first_a
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "Case 2, continuous: the relaunch into the 2.0 m/s jump pitches the torso past the 30° "
-        "bound, and the second 2.0 m/s relaunch falls (README)"
+        "Case 2, continuous: the relaunches into and out of the 2.0 m/s jumps pitch the torso "
+        "past the 30° bound (to 46–56°), and seed 0 falls in the last jump, the stop (README)"
     ),
 )
 def test_case2_continuous_all_jumps_land_and_the_robot_stands(case2_continuous):
     n = len(load_scenario("case2_continuous").scenario.jumps)
     assert len(case2_continuous.jumps) == n and not case2_continuous.fallen
     assert all(j.landed for j in case2_continuous.jumps) and standing_still(case2_continuous)
+
+
+def flight_speed(trace, jump) -> float:
+    """The ground-truth CoM's mean forward speed from takeoff to touchdown [m/s]."""
+    i0, i1 = np.searchsorted(trace.t, [jump.takeoff, jump.touchdown])
+    return float((trace.p_W_com[i1, 0] - trace.p_W_com[i0, 0]) / (trace.t[i1] - trace.t[i0]))
+
+
+def test_case2_continuous_ten_jumps_through_2_0_m_per_s_without_a_fall(case2_continuous):
+    """The issue's Case 2 goal in its own words: at least ten consecutive jumps while the
+    command steps 0.5 → 1.0 → 1.5 → 2.0 m/s, no fall (noise on, seed 0). Landing within the
+    30° bound as well is the strict xfail above: the 2.0 m/s relaunches come through at
+    46–56°. Measured over seeds 0–9: the ten jumps without a fall for all ten seeds, all
+    twelve (the stop included) and standing still for eight; flight speeds (seeds 0–1)
+    0.44 / 0.88–0.90 / 1.33–1.35 / 1.71–1.76 m/s at the 0.5 / 1.0 / 1.5 / 2.0 m/s commands."""
+    from cdm_planner.library import TrajectoryLibrary
+
+    library = TrajectoryLibrary.load()
+    names = load_scenario("case2_continuous").scenario.jumps
+    assert (
+        names[:10]
+        == ("forward_0.5",) + ("chained_0.5",) * 2 + ("chained_1.0",) * 3 + ("chained_1.5",) * 2 + ("chained_2.0",) * 2
+    )
+    jumps = case2_continuous.jumps
+    assert len(jumps) >= 10
+    for n, (jump, name) in enumerate(zip(jumps[:10], names, strict=False)):
+        assert jump.name == name and jump.no_fall, (n, name, jump.peak_tilt)
+        chained_next = library.trajectory(names[n + 1]).spec.start_from is not None
+        # the 2.0 m/s jumps: 0.805–0.886 m of the plans' 0.899 to the next touchdown (seeds 0–3)
+        assert jump.distance > 0.8 * plan_cycle_distance(library.trajectory(name), chained_next), (n, name)
+    # the command's steps reach the robot: each flight faster than the last step's
+    speeds = [flight_speed(case2_continuous, jump) for jump in jumps[:10]]
+    assert min(speeds[3:6]) > 0.8 and min(speeds[6:8]) > 1.25 and min(speeds[8:10]) > 1.6, speeds
