@@ -4,8 +4,7 @@ planner_node with ``chain_jumps``: 0.5 m/s from standing, then 0.5 and 1.0 m/s, 
 commanded while the jump before it executes (lockstep, sensor noise on, seed 0). Asserted:
 the later plans are chained re-solves that start at the planned touchdown of the plan before
 them; the supervisor starts each at the measured touchdown; all three land without a stop
-between them; and the in-process loop given the same plans comes down the same way
-(measured: takeoffs and touchdowns within 12 ms, distances within 6 mm).
+between them; and the in-process loop given the same plans gives the same trace.
 """
 
 import itertools
@@ -76,11 +75,16 @@ def test_the_supervisor_starts_each_at_the_measured_touchdown(run, tmp_path):
 
 
 def test_the_in_process_loop_on_the_same_plans_lands_the_same_way(run, tmp_path):
+    """The same trace tick by tick, through both chained handovers. Until ik_node kept the plan
+    of the jump it lands from for a chained jump's first ticks (as the loop does), it held
+    the posture there instead, and the two differed from the first handover on (takeoffs and
+    touchdowns within 12 ms, distances within 6 mm)."""
     result = run_in_process_twin(run.bag, tmp_path / "in_process", JumpScenario(rest=0.8, noise=True, seed=0))
     print("\n" + json.dumps(result.to_dict()["windows"]))
-    assert result.windows["launch"].com < 1e-10, result.windows["launch"]
+    for name, window in result.windows.items():
+        assert window.com == 0.0 and window.joints == 0.0, (name, window)
+    assert result.first_difference is None, result.first_difference
     assert len(result.graph) == len(result.in_process) == 3
     for g, p in zip(result.graph, result.in_process, strict=True):
         assert g["landed"] and p["landed"]
-        assert abs(g["takeoff"] - p["takeoff"]) < 0.02 and abs(g["touchdown"] - p["touchdown"]) < 0.02, (g, p)
-        assert abs(g["distance"] - p["distance"]) < 0.01, (g, p)
+        assert g["takeoff"] == p["takeoff"] and g["touchdown"] == p["touchdown"], (g, p)

@@ -13,11 +13,13 @@ standing posture. Invalid inputs are logged with the reason and skipped.
 
 Supervised (``supervised: true``, the jumping graph): each tick also waits for its
 /supervisor/phase; while no jump is current the IK holds the standing posture (no plan is
-awaited), while one is, it waits for the plan of the last MPC tick since the jump became
-current, and :class:`momentum_ik.jump_stage.JumpIk` (the in-process loop's own stage) turns
-the phase into the stance, the resyncs at takeoff and touchdown and the WBC's force and
-momentum targets (in the phases ``force_feedforward_phases`` / ``momentum_task_phases``),
-and the IK follows the measured configuration in ``follow_measured_phases``.
+awaited), while one is, it waits for the plan of the last MPC tick since jumping began (the
+jump became current from standing; a chained jump's first ticks before its first MPC tick
+keep the plan of the jump it lands from, as in the in-process loop), and
+:class:`momentum_ik.jump_stage.JumpIk` (the in-process loop's own stage) turns the phase
+into the stance, the resyncs at takeoff and touchdown and the WBC's force and momentum
+targets (in the phases ``force_feedforward_phases`` / ``momentum_task_phases``), and the IK
+follows the measured configuration in ``follow_measured_phases``.
 Every reference carries the IK's acceleration.
 """
 
@@ -82,6 +84,9 @@ class IkNode(GraphNode):
         self.phases: dict[int, object] = {}  # supervised: the PhaseState of each waiting tick
         self.plans: dict[int, MpcPlan] = {}
         self.last_stamp: int | None = None
+        # supervised: since when [ns] jumps have been current without a tick standing between
+        # them (None: standing); a plan from before that is never used
+        self.jumping_since: int | None = None
         self.counts = {"references": 0, "rejected": 0, "failed": 0, "plan_late": 0}
         self.last_ms = math.nan
         self.reasons = ReasonLog(self)
@@ -140,9 +145,9 @@ class IkNode(GraphNode):
             phase = self.phases.get(stamp)
             if phase is None or not phase.active:
                 return None, True  # standing: no plan awaited
-            earliest = round(phase.active_since * 1e9)
+            earliest = self.jumping_since if self.jumping_since is not None else round(phase.active_since * 1e9)
             if self._wanted_plan_stamp(stamp) < earliest:
-                return None, True  # the jump started after the last MPC tick: its first plan is still to come
+                return None, True  # jumping began after the last MPC tick: its first plan is still to come
         if not self.plans and not self.supervised:  # unsupervised: wait only once the MPC has published
             return None, True
         wanted = self._wanted_plan_stamp(stamp)
@@ -168,6 +173,11 @@ class IkNode(GraphNode):
         if self.last_stamp is not None and 0 < stamp - self.last_stamp <= round(0.05 * 1e9):
             dt = seconds(stamp - self.last_stamp)
         phase = self.phases.pop(stamp, None)
+        if self.supervised:
+            if not phase.active:
+                self.jumping_since = None
+            elif self.jumping_since is None:
+                self.jumping_since = round(phase.active_since * 1e9)
         started = time.perf_counter()
         try:
             q, v = configuration(self.kuavo, msgs["odom"], msgs["joints"])
