@@ -8,7 +8,8 @@ first part alone. The tests add standing still afterwards.
 
 Cases 3 and 1 pass. Case 2 does not yet: its ten jumps are a strict ``xfail`` test of the
 paper's claim, so the day it passes the suite says so (README, "The paper's cases"); its first
-eight jumps (0.5, 1.0 and 1.5 m/s) are a test of their own.
+eight jumps (0.5, 1.0 and 1.5 m/s) are a test of their own, and so is the issue's own wording
+of the goal, which the continuous run meets: ten consecutive jumps through 2.0 m/s, no fall.
 """
 
 import numpy as np
