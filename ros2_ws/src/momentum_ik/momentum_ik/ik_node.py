@@ -4,12 +4,13 @@ Each state tick (an /odom and the /joint_states of the same stamp) gets one refe
 that stamp (:mod:`momentum_ik.ik_codec`), computed by
 :class:`momentum_ik.ik_controller.CentroidalIkController` (Eq. 19 or 18, landing Eq. 22).
 
-Lockstep: the reference of tick t uses the plan the MPC computed from the state of the
-last MPC tick at least ``plan_delay`` before t (its ``state_stamp``). Once the MPC has
-published, the node waits for exactly that plan, so the same seed gives the same trace;
-if it has not come ``plan_wait`` seconds of wall time later, the newest plan is used and
-counted. Without any plan (or with one older than ``plan_timeout``) the IK holds the
-standing posture. Invalid inputs are logged with the reason and skipped.
+Lockstep (:class:`momentum_ik.lockstep_plans.LockstepPlans`, the rule): the reference of
+tick t uses the plan the MPC computed from the state of the last MPC tick at least
+``plan_delay`` before t (its ``state_stamp``). Once the MPC has published, the node waits
+for exactly that plan, so the same seed gives the same trace; if it has not come
+``plan_wait`` seconds of wall time later, the newest plan is used and counted. Without any
+plan (or with one older than ``plan_timeout``) the IK holds the standing posture. Invalid
+inputs are logged with the reason and skipped.
 
 Supervised (``supervised: true``, the jumping graph): each tick also waits for its
 /supervisor/phase; while no jump is current the IK holds the standing posture (no plan is
@@ -44,6 +45,7 @@ from momentum_ik.cmik import CmikFailed, TargetRejected
 from momentum_ik.config import CmikConfig, LandingGains
 from momentum_ik.ik_controller import CentroidalIkController
 from momentum_ik.jump_stage import FEEDFORWARD_PHASES, FOLLOW_PHASES, JumpIk
+from momentum_ik.lockstep_plans import LockstepPlans
 from momentum_ik.plan_sampling import MpcPlan, PlanRejected
 
 MAX_PLANS = 50
@@ -82,12 +84,9 @@ class IkNode(GraphNode):
         )
         self.ticks = PendingTicks(("odom", "joints", "phase") if self.supervised else ("odom", "joints"))
         self.phases: dict[int, object] = {}  # supervised: the PhaseState of each waiting tick
-        self.plans: dict[int, MpcPlan] = {}
+        self.plans = LockstepPlans(self.mpc_period, self.plan_delay, self.supervised, MAX_PLANS)
         self.last_stamp: int | None = None
-        # supervised: since when [ns] jumps have been current without a tick standing between
-        # them (None: standing); a plan from before that is never used
-        self.jumping_since: int | None = None
-        self.counts = {"references": 0, "rejected": 0, "failed": 0, "plan_late": 0}
+        self.counts = {"references": 0, "rejected": 0, "failed": 0}
         self.last_ms = math.nan
         self.reasons = ReasonLog(self)
         self.pub = self.create_publisher(JointState, "/ik/reference", STREAM_QOS)
@@ -110,9 +109,7 @@ class IkNode(GraphNode):
             self.counts["rejected"] += 1
             self.reasons.warn("/mpc/plan", str(exc))
             return
-        self.plans[round(plan.state_stamp * 1e9)] = plan
-        while len(self.plans) > MAX_PLANS:
-            del self.plans[min(self.plans)]
+        self.plans.add(plan)
         self._drain()
 
     def _on_state(self, key: str, msg) -> None:
@@ -133,32 +130,9 @@ class IkNode(GraphNode):
             self._drain()
 
     # -- lockstep plan selection ------------------------------------------------------
-    def _wanted_plan_stamp(self, stamp: int) -> int:
-        """state_stamp [ns] of the plan tick ``stamp`` uses: the last MPC tick ≤ t − plan_delay."""
-        period = round(self.mpc_period * 1e9)
-        return ((stamp - round(self.plan_delay * 1e9)) // period) * period
-
     def _plan_for(self, stamp: int, late: bool) -> tuple[MpcPlan | None, bool]:
         """(plan, ready): ready is False while the wanted plan may still come."""
-        earliest = None
-        if self.supervised:
-            phase = self.phases.get(stamp)
-            if phase is None or not phase.active:
-                return None, True  # standing: no plan awaited
-            earliest = self.jumping_since if self.jumping_since is not None else round(phase.active_since * 1e9)
-            if self._wanted_plan_stamp(stamp) < earliest:
-                return None, True  # jumping began after the last MPC tick: its first plan is still to come
-        if not self.plans and not self.supervised:  # unsupervised: wait only once the MPC has published
-            return None, True
-        wanted = self._wanted_plan_stamp(stamp)
-        if wanted in self.plans:
-            return self.plans[wanted], True
-        older = [s for s in self.plans if s <= stamp and (earliest is None or s >= earliest)]
-        if (self.plans and max(self.plans) > wanted) or late:  # it will not come (the MPC skipped it) or waited enough
-            if late:
-                self.counts["plan_late"] += 1
-            return (self.plans[max(older)] if older else None), True
-        return None, False
+        return self.plans.select(stamp, self.phases.get(stamp) if self.supervised else None, late)
 
     def _drain(self, flush_before: float | None = None) -> None:
         self.ticks.drain(self._plan_for, self._compute, flush_before)
@@ -174,10 +148,7 @@ class IkNode(GraphNode):
             dt = seconds(stamp - self.last_stamp)
         phase = self.phases.pop(stamp, None)
         if self.supervised:
-            if not phase.active:
-                self.jumping_since = None
-            elif self.jumping_since is None:
-                self.jumping_since = round(phase.active_since * 1e9)
+            self.plans.advance(phase)
         started = time.perf_counter()
         try:
             q, v = configuration(self.kuavo, msgs["odom"], msgs["joints"])
@@ -200,8 +171,8 @@ class IkNode(GraphNode):
 
     def _diagnostics(self) -> None:
         values = {**self.counts, "mode": self.controller.mode, "last_ms": self.last_ms, "form": self.controller.form}
-        values["dropped_states"] = self.ticks.matcher.dropped
-        level = DiagnosticStatus.WARN if self.counts["failed"] or self.counts["plan_late"] else DiagnosticStatus.OK
+        values["plan_late"], values["dropped_states"] = self.plans.late, self.ticks.matcher.dropped
+        level = DiagnosticStatus.WARN if self.counts["failed"] or self.plans.late else DiagnosticStatus.OK
         message = self.controller.mode if self.controller.initialised else "waiting for state"
         self.diag_pub.publish(diagnostic(self, level, message, values))
 
