@@ -48,7 +48,6 @@ from momentum_ik.jump_stage import FEEDFORWARD_PHASES, FOLLOW_PHASES, JumpIk
 from momentum_ik.lockstep_plans import LockstepPlans
 from momentum_ik.plan_sampling import MpcPlan, PlanRejected
 
-MAX_PLANS = 50
 MAX_PHASES = 400
 
 
@@ -84,7 +83,7 @@ class IkNode(GraphNode):
         )
         self.ticks = PendingTicks(("odom", "joints", "phase") if self.supervised else ("odom", "joints"))
         self.phases: dict[int, object] = {}  # supervised: the PhaseState of each waiting tick
-        self.plans = LockstepPlans(self.mpc_period, self.plan_delay, self.supervised, MAX_PLANS)
+        self.plans = LockstepPlans(self.mpc_period, self.plan_delay, self.supervised)
         self.last_stamp: int | None = None
         self.counts = {"references": 0, "rejected": 0, "failed": 0}
         self.last_ms = math.nan
