@@ -185,7 +185,7 @@ def run_jumps(
     ik = CentroidalIkController(
         kuavo, _config("CmikConfig", s.cmik_overrides), _config("LandingGains", s.landing_overrides)
     )
-    wbc = WholeBodyController(kuavo, _config("WbcConfig", s.wbc_overrides))
+    wbc = WholeBodyController(kuavo, _config("WbcConfig", s.wbc_overrides), kinematics=(ik.measured, ik.ik.kin))
 
     frame = sim.sense()
     estimated = EstimatedState(kuavo, dt, frame, from_dict(EstimatorConfig, s.estimator_overrides))

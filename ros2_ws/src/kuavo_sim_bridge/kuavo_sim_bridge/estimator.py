@@ -122,6 +122,7 @@ class BaseEstimator:
         self._gated_for = np.zeros(self.N_POINTS)  # [s] rejected in a row
         self._q_cache: dict = {}
         self._h_cache: dict = {}
+        self._f_cache: tuple[float, np.ndarray] = (float("nan"), np.eye(18))
 
     def _leg_kinematics(self, joint_position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """p_B_ci (4, 3) and J_B_ci (4, 3, 10) with the base at the origin, unrotated."""
@@ -151,9 +152,11 @@ class BaseEstimator:
         self.initialized = True
 
     def _transition(self, dt: float) -> np.ndarray:
-        F = np.eye(18)
-        F[0:3, 3:6] = dt * np.eye(3)
-        return F
+        if self._f_cache[0] != dt:
+            F = np.eye(18)
+            F[0:3, 3:6] = dt * np.eye(3)
+            self._f_cache = (dt, F)
+        return self._f_cache[1]
 
     def _process_noise(self, dt: float, mask: tuple[bool, ...]) -> np.ndarray:
         key = (dt, mask)

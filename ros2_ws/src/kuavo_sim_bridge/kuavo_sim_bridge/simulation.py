@@ -185,7 +185,7 @@ class KuavoSim:
     # -- stepping --------------------------------------------------------------
     def step(self, tau_command: np.ndarray) -> np.ndarray:
         """Apply one command for one control tick; returns the applied (saturated) torques."""
-        tau = np.clip(self.validate_command(tau_command), -self.torque_limits, self.torque_limits)
+        tau = np.minimum(np.maximum(self.validate_command(tau_command), -self.torque_limits), self.torque_limits)
         if np.any(tau != tau_command):
             self.saturated_commands += 1
         self.data.ctrl[self._act_idx] = tau

@@ -53,6 +53,8 @@ KKT_REGULARISATION = 1e-10
 """−εI in the KKT's constraint block, used only when the exact KKT system is singular (a leg
 through a singularity); it then relaxes the constraints by ε·λ."""
 
+_EYE3 = np.eye(3)
+
 
 class CmikFailed(RuntimeError):
     """The IK could not produce a finite reference (singular KKT, non-finite result)."""
@@ -98,7 +100,7 @@ class CentroidalTarget:
             if not np.isfinite(value).all():
                 raise TargetRejected(f"{name} has non-finite values")
         R = np.asarray(self.R_W_torso_nominal)
-        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6:
+        if np.abs(R.T @ R - _EYE3).max() > 1e-6:
             raise TargetRejected("R_W_torso_nominal is not a rotation matrix")
 
 

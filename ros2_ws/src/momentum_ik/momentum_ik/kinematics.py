@@ -34,7 +34,7 @@ def independent_point_rows(p_W_contacts: np.ndarray) -> np.ndarray:
     For a foot with heel h and toe t, a = (p_t − p_h)/‖p_t − p_h‖ and n₁, n₂ ⊥ a:
     ``P_foot = [[I₃, 0], [0, n₁ᵀ], [0, n₂ᵀ]]`` acting on ``[ṗ_h; ṗ_t]``.
     """
-    P = np.zeros((2 * ROWS_PER_FOOT, 12))
+    P = _POINT_ROWS_TEMPLATE.copy()
     for foot, (heel, toe) in enumerate(FEET):
         ax, ay, az = (p_W_contacts[toe] - p_W_contacts[heel]).tolist()
         norm = math.sqrt(ax * ax + ay * ay + az * az)
@@ -44,10 +44,20 @@ def independent_point_rows(p_W_contacts: np.ndarray) -> np.ndarray:
         lx, ly = (lx / lnorm, ly / lnorm) if lnorm > 1e-6 else (0.0, 1.0)
         r0 = foot * ROWS_PER_FOOT
         c = 3 * toe
-        P[r0 : r0 + 3, 3 * heel : 3 * heel + 3] = np.eye(3)
         P[r0 + 3, c : c + 3] = (lx, ly, 0.0)
         P[r0 + 4, c : c + 3] = (-az * ly, az * lx, ax * ly - ay * lx)  # axis × lateral
     return P
+
+
+def _point_rows_template() -> np.ndarray:
+    """The constant part of :func:`independent_point_rows`: each heel's identity block."""
+    P = np.zeros((2 * ROWS_PER_FOOT, 12))
+    for foot, (heel, _) in enumerate(FEET):
+        P[foot * ROWS_PER_FOOT : foot * ROWS_PER_FOOT + 3, 3 * heel : 3 * heel + 3] = np.eye(3)
+    return P
+
+
+_POINT_ROWS_TEMPLATE = _point_rows_template()
 
 
 def vee_skew(M: np.ndarray) -> np.ndarray:
@@ -75,9 +85,15 @@ class WholeBodyKinematics:
         self.nq, self.nv = self.model.nq, self.model.nv
         self.J_W_contacts = np.zeros((12, self.nv))
         self.p_W_contacts = np.zeros((4, 3))
+        self.q: np.ndarray | None = None  # the configuration of the attributes
 
     def update(self, q: np.ndarray) -> None:
-        """Kinematics, contact Jacobians and the centroidal map at configuration q."""
+        """Kinematics, contact Jacobians and the centroidal map at configuration q (nothing
+        to do if q is the configuration of the last update: the IK and the WBC of one loop
+        share these objects, and both evaluate the measured and the IK's configuration)."""
+        if self.q is not None and np.array_equal(q, self.q):
+            return
+        self.q = None  # until every attribute is at q
         model, data = self.model, self.data
         self.A_G = pin.computeCentroidalMap(model, data, q)
         self.p_W_com = data.com[0].copy()
@@ -87,6 +103,7 @@ class WholeBodyKinematics:
             self.p_W_contacts[i] = data.oMf[fid].translation
             self.J_W_contacts[3 * i : 3 * i + 3] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
         self.R_WB = data.oMi[1].rotation.copy()
+        self.q = np.array(q, dtype=float)
 
     def contact_drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """J̇ v of the four contact points (4, 3): their classical acceleration at zero q̈."""

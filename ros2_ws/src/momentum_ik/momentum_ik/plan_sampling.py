@@ -95,8 +95,8 @@ class MpcPlan:
         bound (3 m/s), and the landing law's derivative terms amplified that one-knot rate
         into a 1 rad swing of the landing direction.
         """
-        t = float(np.clip(t, self.t[0], self.t[-1]))
-        i = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2))
+        t = min(max(float(t), float(self.t[0])), float(self.t[-1]))  # scalar min/max: np.clip costs ~10 µs
+        i = min(max(int(np.searchsorted(self.t, t, side="right")) - 1, 0), self.t.size - 2)
         span = self.t[i + 1] - self.t[i]
         a = (t - self.t[i]) / span
         j = min(i + max(1, rate_span), self.t.size - 1)
@@ -120,7 +120,7 @@ class MpcPlan:
         The MPC plans the swing feet from where they were measured toward its landing; its
         leg vector at touchdown is the landing posture Eq. (22) steers the feet to.
         """
-        i = int(np.clip(np.searchsorted(self.t, float(t), side="right") - 1, 0, self.t.size - 1))
+        i = min(max(int(np.searchsorted(self.t, float(t), side="right")) - 1, 0), self.t.size - 1)
         xi = np.empty((4, 3))
         for point in range(4):
             ahead = np.flatnonzero(self.stance[i:, point])

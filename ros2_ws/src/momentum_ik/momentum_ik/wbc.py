@@ -208,12 +208,19 @@ def com_velocity_W(R_WB: np.ndarray, M: np.ndarray, v: np.ndarray, mass: float) 
 class WholeBodyController:
     """The QP of each contact mode and its solver; :meth:`solve` runs one tick."""
 
-    def __init__(self, kuavo: KuavoModel, config: WbcConfig | None = None) -> None:
+    def __init__(
+        self,
+        kuavo: KuavoModel,
+        config: WbcConfig | None = None,
+        kinematics: tuple[WholeBodyKinematics, WholeBodyKinematics] | None = None,
+    ) -> None:
+        """``kinematics``: the (measured, reference) kinematics objects, shared with the IK of the
+        same loop (its ``measured`` and its own), so that each configuration of a tick is
+        evaluated once; by default the WBC's own."""
         self.config = c = config or WbcConfig()
         self.kuavo = kuavo
         self.model = kuavo.pin_model
-        self.kin = WholeBodyKinematics(kuavo)
-        self.ref_kin = WholeBodyKinematics(kuavo)
+        self.kin, self.ref_kin = kinematics or (WholeBodyKinematics(kuavo), WholeBodyKinematics(kuavo))
         self.nv = self.model.nv
         self.actuated = np.asarray(kuavo.pin_v_index)  # v indices in joint_names order
         self.tau_max = kuavo.torque_limits * c.torque_margin
@@ -221,6 +228,7 @@ class WholeBodyController:
         self.pd_kd = c.pd_kd.for_joints(kuavo.joint_names)
         self._modes: dict[tuple, _ModeQp] = {}  # (left, right) stance, and ((left, right), "soft")
         self.weight = kuavo.total_mass * 9.81
+        self._lower = np.tril_indices(self.nv, -1)
 
     # -- one tick ----------------------------------------------------------------------
     def task_accelerations(self, q: np.ndarray, v: np.ndarray, ref: WbcReference) -> dict[str, np.ndarray]:
@@ -266,10 +274,10 @@ class WholeBodyController:
         f_W = np.zeros((NC, 3))
         f_W[mode.points] = x[nv:].reshape(-1, 3)
         tau_pin = qp.M[act] @ qdd + qp.bias[act] - qp.Jc[:, act].T @ x[nv:]
-        tau_qp = np.clip(tau_pin, -self.tau_max, self.tau_max)
+        tau_qp = np.minimum(np.maximum(tau_pin, -self.tau_max), self.tau_max)  # np.clip, at half the cost
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         pd = self.pd_kp * pin.difference(self.model, q, ref.q)[act] + self.pd_kd * (ref.v[act] - v[act])
-        tau = np.clip(tau_qp + pd, -self.tau_max, self.tau_max)
+        tau = np.minimum(np.maximum(tau_qp + pd, -self.tau_max), self.tau_max)
         return WbcOutput(tau, tau_qp, qdd, f_W, elapsed, int(results.info.iter), soft)
 
     def _solve_soft(self, qp: WbcQp):
@@ -305,8 +313,8 @@ class WholeBodyController:
 
         kin.update(q)
         self.ref_kin.update(ref.q)
-        M = pin.crba(model, kin.data, q)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(model, kin.data, q)  # upper triangle only
+        M[self._lower] = M.T[self._lower]
         b = pin.nonLinearEffects(model, kin.data, q, v)
         drift = kin.contact_drift(q, v).reshape(12)
         Psel = independent_point_rows(kin.p_W_contacts)

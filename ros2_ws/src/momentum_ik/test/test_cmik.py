@@ -35,6 +35,25 @@ def test_independent_rows_have_full_rank_and_keep_the_span(kuavo):
         assert np.linalg.matrix_rank(np.vstack([P @ J, J]), tol=1e-9) == 10
 
 
+def test_an_update_at_the_last_configuration_is_skipped_and_any_other_is_evaluated(kuavo):
+    rng = np.random.default_rng(3)
+    q1, q2 = perturbed(kuavo, rng), perturbed(kuavo, rng)
+    kin, fresh = WholeBodyKinematics(kuavo), WholeBodyKinematics(kuavo)
+    names = ("A_G", "p_W_com", "R_WB", "p_W_contacts", "J_W_contacts")
+    for q in (q1, q1, q2, q1.copy(), q2):  # the same values in a new array are the same configuration
+        kin.update(q)
+        fresh.q = None
+        fresh.update(q)
+        for name in names:
+            np.testing.assert_array_equal(getattr(kin, name), getattr(fresh, name), err_msg=name)
+    kin.update(q1)
+    q1[7] += 0.1  # the caller's array changed in place afterwards: the kinematics keep their own copy
+    kin.update(q1)
+    fresh.q = None
+    fresh.update(q1)
+    np.testing.assert_array_equal(kin.J_W_contacts, fresh.J_W_contacts)
+
+
 def test_contact_drift_matches_finite_differences(kuavo):
     kin = WholeBodyKinematics(kuavo)
     rng = np.random.default_rng(1)

@@ -6,6 +6,7 @@ import pytest
 
 from kuavo_description.model import load_kuavo
 from momentum_ik.config import WbcConfig
+from momentum_ik.kinematics import WholeBodyKinematics
 from momentum_ik.wbc import WbcFailed, WbcReference, WholeBodyController, com_velocity_W
 
 STANCE = np.ones(4, dtype=bool)
@@ -124,6 +125,21 @@ def test_flight_accelerations_conserve_centroidal_angular_momentum(kuavo):
         dh = pin.computeCentroidalMomentumTimeVariation(kuavo.pin_model, data, q, v, out.qdd)
         np.testing.assert_allclose(dh.angular, 0.0, atol=1e-5)  # ḣ_G = 0
         np.testing.assert_allclose(dh.linear, [0.0, 0.0, -kuavo.total_mass * 9.81], atol=1e-4)  # ṗ_G = m g
+
+
+def test_a_wbc_sharing_the_iks_kinematics_gives_the_torques_of_its_own(kuavo):
+    # The in-process loop hands the WBC the IK's (measured, own) kinematics objects; the WBC then
+    # skips an update the IK already made, and must not change anything by that.
+    rng = np.random.default_rng(4)
+    measured, reference = WholeBodyKinematics(kuavo), WholeBodyKinematics(kuavo)
+    shared, own = WholeBodyController(kuavo, kinematics=(measured, reference)), WholeBodyController(kuavo)
+    for stance in (STANCE, FLIGHT, STANCE):
+        q, v = random_state(kuavo, rng)
+        q_ref, _ = random_state(kuavo, rng)
+        measured.update(q)  # as the IK does first
+        reference.update(kuavo.q_nominal)  # the IK's configuration of the tick before
+        ref = WbcReference(q_ref, rng.normal(0.0, 0.5, 16), rng.normal(0.0, 2.0, 16), stance)
+        np.testing.assert_array_equal(shared.solve(q, v, ref).tau, own.solve(q, v, ref).tau)
 
 
 def test_torque_limits_are_never_exceeded(kuavo):
