@@ -135,6 +135,23 @@ def test_compare_of_a_bag_with_itself_finds_no_difference(recorded, tmp_path):
     assert main([str(bag), str(tmp_path / "nothing"), "--out", str(tmp_path)]) == 2
 
 
+def test_every_stage_of_every_tick_is_timed(trace):
+    """``./kuavo bench loop`` splits the tick's wall time into the trace's stages (README, benchmarks)."""
+    from kuavo_bringup.benchmarks import tick_budget
+    from kuavo_bringup.jump_loop import STAGES
+
+    assert set(trace.stage_time) == set(STAGES)
+    for stage, times in trace.stage_time.items():
+        assert times.shape == trace.t.shape, stage
+        assert np.all(times >= 0.0), stage
+    assert np.all(trace.stage_time["ik"] > 0.0) and np.all(trace.stage_time["wbc"] > 0.0)
+    assert (trace.stage_time["mpc_state"] > 0.0).sum() >= len(trace.mpc_time)  # on every MPC tick
+    np.testing.assert_allclose(trace.stage_time["ik"] + trace.stage_time["wbc"], trace.control_time, rtol=1e-12)
+    wall = 1.5 * sum(t.sum() for t in trace.stage_time.values()) + trace.mpc_time.sum()
+    budget = tick_budget(trace, wall)
+    assert budget.startswith("per tick MPC ") and budget.endswith(f"= {wall / len(trace.t) * 1e3:.2f} ms")
+
+
 def test_same_scenario_same_trace():
     """Bit-identical while standing; through launch and takeoff equal to 1e-5 m.
 

@@ -434,6 +434,16 @@ def bench_wbc(quick: bool) -> list[BenchResult]:
     return results
 
 
+def tick_budget(trace, wall: float) -> str:
+    """Where a control tick's wall time went on average: the MPC (its solves spread over every
+    tick), each of the loop's stages, and the loop's own bookkeeping (the rest)."""
+    ticks = len(trace.t)
+    parts = {"MPC": trace.mpc_time.sum(), **{k: v.sum() for k, v in trace.stage_time.items()}}
+    parts["loop"] = wall - sum(parts.values())
+    text = " + ".join(f"{k} {v / ticks * 1e3:.2f}" for k, v in parts.items())
+    return f"per tick {text} = {wall / ticks * 1e3:.2f} ms"
+
+
 def bench_loop(quick: bool) -> list[BenchResult]:
     """Real-time factor of the in-process jumping loop (500 Hz and 1 kHz control), of the WBC
     node graph standing, and (not with ``quick``) of the jumping node graph during an in-place
@@ -441,7 +451,7 @@ def bench_loop(quick: bool) -> list[BenchResult]:
     import tempfile
     from pathlib import Path
 
-    from kuavo_bringup.jump_loop import JumpScenario, run_jumps
+    from kuavo_bringup.jump_loop import STAGES, JumpScenario, run_jumps
     from kuavo_bringup.ros_scenarios import HoldScenario, JumpGraphScenario, run_hold_scenario, run_jump_graph
 
     results: list[BenchResult] = []
@@ -458,9 +468,19 @@ def bench_loop(quick: bool) -> list[BenchResult]:
                 reference_median=None,
                 notes=f"in-place jump, {trace.t[-1]:.1f} s sim ({outcome}); "
                 f"MPC {np.median(trace.mpc_time) * 1e3:.1f} ms median per 10 ms, "
-                f"IK+WBC {np.median(trace.control_time) * 1e3:.2f} ms per tick; goal >= 3",
+                f"IK+WBC {np.median(trace.control_time) * 1e3:.2f} ms per tick; {tick_budget(trace, wall)}; goal >= 3",
             )
         )  # fmt: skip
+        for stage in ("mpc", *STAGES):
+            times = (trace.mpc_time if stage == "mpc" else trace.stage_time[stage]) * 1e3
+            per = "solve (every MPC tick)" if stage == "mpc" else "control tick"
+            results.append(
+                BenchResult(
+                    name=f"loop.inprocess_{rate:.0f}hz.{stage}", unit="ms", median=float(np.median(times)),
+                    p99=float(np.percentile(times, 99)), n=len(times), paper=None, reference_median=None,
+                    notes=f"per {per}; {times.sum() / len(trace.t):.3f} ms per control tick on average",
+                )
+            )  # fmt: skip
     graph_duration = 2.0 if quick else 5.0
     with tempfile.TemporaryDirectory() as tmp:
         r = run_hold_scenario(HoldScenario(duration=graph_duration, controller="wbc", record=False), Path(tmp) / "run")

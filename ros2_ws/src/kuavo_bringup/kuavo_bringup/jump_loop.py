@@ -47,6 +47,11 @@ from momentum_ik.wbc import WbcFailed, WholeBodyController
 
 __all__ = ["PHASES", "JumpRecord", "JumpScenario", "JumpSupervisor", "JumpTrace", "run_jumps", "standing_still"]
 
+STAGES = ("mpc_state", "ik", "wbc", "sim", "estimator")
+"""The per-tick stages :attr:`JumpTrace.stage_time` times: the MPC's state (the CCRBI and the
+rest of :class:`~cdm_mpc.state_adapter.StateAdapter`, on the MPC's ticks, zero on the others),
+the IK, the WBC, the simulator's step and sensing, the estimator (the MPC's solves: ``mpc_time``)."""
+
 
 @dataclass(frozen=True)
 class JumpScenario:
@@ -103,6 +108,7 @@ class JumpTrace:
     reason: str
     mpc_time: np.ndarray  # per MPC solve [s]
     control_time: np.ndarray  # IK + WBC per tick [s]
+    stage_time: dict[str, np.ndarray]  # wall time per tick [s] of each of STAGES
     wbc_failures: int
 
 
@@ -213,7 +219,7 @@ def run_jumps(
     jump_mpc = JumpMpc(mpc)
     jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task, s.ik_follows_measured)
 
-    rec = {k: [] for k in ("t", "com", "tilt", "phase", "contact", "sole", "tau", "control")}
+    rec = {k: [] for k in ("t", "com", "tilt", "phase", "contact", "sole", "tau", "control", *STAGES)}
     mpc_times, failures, fallen = [], 0, None
     plan: MpcPlan | None = None
     n_ticks = round((t_next if s.duration is None else s.duration) / dt)
@@ -225,7 +231,9 @@ def run_jumps(
         mpc_tick = decision.active and tick % mpc_every == 0
         starting = decision.active and decision.active_since == t
         # The MPC's state (CCRBI and all) only on the ticks that use it, once.
+        state_started = time.perf_counter()
         state = adapter.state(q, v) if mpc_tick or starting else None
+        rec["mpc_state"].append(time.perf_counter() - state_started)
         if starting:
             supervisor.records[-1].com_height_before = float(state.r[2])  # estimated CoM height
             if recorder is not None:
@@ -243,15 +251,25 @@ def run_jumps(
         # What wbc_node decodes from /ik/reference (the base through its rotation vector).
         q_ref, v_ref, a_ref = through_the_wire(reference.q, reference.v, reference.a)
         reference = replace(reference, q=q_ref, v=v_ref, a=a_ref)
+        ik_done = time.perf_counter()
         try:
             tau = wbc.solve(q, v, reference).tau
         except WbcFailed:
             failures += 1
             tau = wbc.damping_torques(v)
-        rec["control"].append(time.perf_counter() - started)
+        wbc_done = time.perf_counter()
         applied = sim.step(tau)
         frame = sim.sense()
+        sim_done = time.perf_counter()
         q, v = measure(frame)
+        for key, value in (
+            ("control", wbc_done - started),
+            ("ik", ik_done - started),
+            ("wbc", wbc_done - ik_done),
+            ("sim", sim_done - wbc_done),
+            ("estimator", time.perf_counter() - sim_done),
+        ):
+            rec[key].append(value)
         truth = frame.truth
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
@@ -317,6 +335,7 @@ def run_jumps(
         reason=fallen.reason if fallen else "",
         mpc_time=np.array(mpc_times),
         control_time=np.array(rec["control"]),
+        stage_time={k: np.array(rec[k]) for k in STAGES},
         wbc_failures=failures,
     )
 
