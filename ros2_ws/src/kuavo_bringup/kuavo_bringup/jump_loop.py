@@ -219,7 +219,7 @@ def run_jumps(
     jump_mpc = JumpMpc(mpc)
     jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task, s.ik_follows_measured)
 
-    rec = {k: [] for k in ("t", "com", "tilt", "phase", "contact", "sole", "tau", "control", *STAGES)}
+    rec = {k: [] for k in ("t", "com", "tilt", "phase", "contact", "sole", "tau", *STAGES)}
     mpc_times, failures, fallen = [], 0, None
     plan: MpcPlan | None = None
     n_ticks = round((t_next if s.duration is None else s.duration) / dt)
@@ -262,14 +262,10 @@ def run_jumps(
         frame = sim.sense()
         sim_done = time.perf_counter()
         q, v = measure(frame)
-        for key, value in (
-            ("control", wbc_done - started),
-            ("ik", ik_done - started),
-            ("wbc", wbc_done - ik_done),
-            ("sim", sim_done - wbc_done),
-            ("estimator", time.perf_counter() - sim_done),
-        ):
-            rec[key].append(value)
+        rec["estimator"].append(time.perf_counter() - sim_done)
+        rec["ik"].append(ik_done - started)
+        rec["wbc"].append(wbc_done - ik_done)
+        rec["sim"].append(sim_done - wbc_done)
         truth = frame.truth
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
@@ -334,7 +330,7 @@ def run_jumps(
         fallen=fallen is not None,
         reason=fallen.reason if fallen else "",
         mpc_time=np.array(mpc_times),
-        control_time=np.array(rec["control"]),
+        control_time=np.array(rec["ik"]) + np.array(rec["wbc"]),
         stage_time={k: np.array(rec[k]) for k in STAGES},
         wbc_failures=failures,
     )

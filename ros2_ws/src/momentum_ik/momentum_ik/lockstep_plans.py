@@ -51,16 +51,15 @@ class LockstepPlans:
         """(plan, ready) for tick ``stamp`` with its supervisor ``phase`` (a
         :class:`cdm_planner.supervisor.PhaseState`; supervised only): ready is False while
         the wanted plan may still come."""
-        earliest = None
+        earliest, wanted = None, self.wanted(stamp)
         if self.supervised:
             if phase is None or not phase.active:
                 return None, True  # standing: no plan awaited
             earliest = self.jumping_since if self.jumping_since is not None else round(phase.active_since * 1e9)
-            if self.wanted(stamp) < earliest:
+            if wanted < earliest:
                 return None, True  # jumping began after the last MPC tick: its first plan is still to come
         elif not self.plans:  # unsupervised: wait only once the MPC has published
             return None, True
-        wanted = self.wanted(stamp)
         if wanted in self.plans:
             return self.plans[wanted], True
         if (self.plans and max(self.plans) > wanted) or late:  # it will not come (the MPC skipped it) or waited enough
