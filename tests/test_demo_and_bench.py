@@ -160,6 +160,26 @@ def test_a_typo_in_the_estimator_overrides_is_an_error():
         run_jumps(JumpScenario(estimator_overrides={"velocity_gates": True}, duration=0.01))
 
 
+def test_the_sim_overrides_reach_the_simulator_and_typos_or_the_scenarios_own_fields_are_errors(tmp_path):
+    from kuavo_bringup.scenarios import load_scenario
+    from kuavo_bringup.stand_loop import make_sim
+    from kuavo_description.model import load_kuavo
+    from kuavo_description.typed_config import ConfigError
+
+    kuavo = load_kuavo()
+    sim = make_sim(kuavo, 500.0, 1000.0, 3, True, overrides={"sole_contact_timeconst": 0.005})
+    sole = next(iter(sim._foot_geoms["l_sole"]))
+    assert sim.model.geom_solref[sole, 0] == 0.005
+    assert sim.config.seed == 3 and sim.config.noise.enabled
+    with pytest.raises(ConfigError, match="sole_contact_timeconts"):
+        make_sim(kuavo, 500.0, 1000.0, 0, False, overrides={"sole_contact_timeconts": 0.005})
+    with pytest.raises(ConfigError, match="seed"):
+        make_sim(kuavo, 500.0, 1000.0, 0, False, overrides={"seed": 4})
+    firm = tmp_path / "firm.yaml"
+    firm.write_text("jumps: [in_place]\nsim_overrides: {sole_contact_timeconst: 0.005}\n")
+    assert load_scenario(firm).scenario.sim_overrides == {"sole_contact_timeconst": 0.005}
+
+
 def test_bench_quick_writes_json(tmp_path):
     out = tmp_path / "bench.json"
     result = subprocess.run(

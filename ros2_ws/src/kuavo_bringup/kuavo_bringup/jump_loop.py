@@ -68,6 +68,8 @@ class JumpScenario:
     duration: stop after this sim time [s] (None: when the last plan and its rest are over).
     wbc_overrides, cmik_overrides, landing_overrides: fields of WbcConfig / CmikConfig / LandingGains to change.
     estimator_overrides: fields of the state estimator's EstimatorConfig to change (e.g. ``velocity_gate``).
+    sim_overrides: fields of the simulator's SimConfig to change (e.g. ``sole_contact_timeconst``, the
+        ground's softness under the soles); not its rates, seed or noise, which are fields here.
     force_feedforward: phases in which the WBC tracks the MPC's contact forces (``w_force_plan``).
     momentum_task: phases in which the WBC tracks the plan's angular momentum (``w_angular_momentum``).
     ik_follows_measured: phases in which the IK's configuration relaxes toward the measured one
@@ -89,6 +91,7 @@ class JumpScenario:
     cmik_overrides: dict = field(default_factory=dict)
     landing_overrides: dict = field(default_factory=dict)
     estimator_overrides: dict = field(default_factory=dict)
+    sim_overrides: dict = field(default_factory=dict)
     force_feedforward: tuple[str, ...] = ("launch", "landing")
     momentum_task: tuple[str, ...] = ("launch", "landing")
     ik_follows_measured: tuple[str, ...] = ("landing",)
@@ -182,7 +185,7 @@ def run_jumps(
     kuavo = kuavo or load_kuavo()
     library = library or TrajectoryLibrary.load()
     s = scenario
-    sim = make_sim(kuavo, s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.disturbances)
+    sim = make_sim(kuavo, s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.disturbances, s.sim_overrides)
     dt = 1.0 / s.control_rate_hz
     config = MpcConfig(inertia=InertiaModelConfig(model=s.inertia_model))
     mpc_every = round(config.dt / dt)

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kuavo_description.model import KuavoModel, load_kuavo, tilt_deg
-from kuavo_sim_bridge.config import NoiseConfig, SimConfig
+from kuavo_description.typed_config import ConfigError, from_dict
+from kuavo_sim_bridge.config import SimConfig
 from kuavo_sim_bridge.estimator import BaseEstimator, EstimatorConfig
 from kuavo_sim_bridge.simulation import Disturbance, KuavoSim, SensorFrame
 from momentum_ik.cmik import CentroidalTarget, SimplifiedCmik
@@ -98,17 +99,23 @@ def make_sim(
     seed: int,
     noise: bool,
     disturbances: tuple[Disturbance, ...] = (),
+    overrides: dict | None = None,
 ) -> KuavoSim:
-    """The simulated robot of an in-process loop, with its disturbances scheduled."""
-    sim = KuavoSim(
-        SimConfig(
-            control_rate_hz=control_rate_hz,
-            physics_rate_hz=physics_rate_hz,
-            seed=seed,
-            noise=NoiseConfig(enabled=noise),
-        ),
-        kuavo,
-    )
+    """The simulated robot of an in-process loop, with its disturbances scheduled.
+
+    ``overrides``: other :class:`~kuavo_sim_bridge.config.SimConfig` fields (e.g. ``sole_contact_timeconst``).
+    """
+    own = {
+        "control_rate_hz": control_rate_hz,
+        "physics_rate_hz": physics_rate_hz,
+        "seed": seed,
+        "noise": {"enabled": noise},
+    }
+    overrides = overrides or {}
+    if set(overrides) & set(own):
+        raise ConfigError(f"set {', '.join(sorted(set(overrides) & set(own)))} through the scenario's own fields")
+    config = from_dict(SimConfig, {**own, **overrides}, "sim_overrides: ")
+    sim = KuavoSim(config, kuavo)
     for d in disturbances:
         sim.add_disturbance(d)
     return sim

@@ -25,3 +25,4 @@ sim_node:
     max_disturbance_duration: 2.0  # [s]
     contact_force_threshold: 20.0  # [N]
     forward_before_sensing: true  # IMU and contacts at the encoders' state, not 1 physics step before (SimConfig)
+    sole_contact_timeconst: 0.02  # [s] MuJoCo solref time constant of the soles' ground contact (softness)

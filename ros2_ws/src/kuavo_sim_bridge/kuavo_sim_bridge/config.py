@@ -7,6 +7,7 @@ ROS-free. One frozen dataclass per component (STYLE.md 4), loaded with
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from kuavo_description.typed_config import ConfigError
@@ -58,6 +59,11 @@ class SimConfig:
             pitch momentum 0.4–1.2 N·m·s off the truth in the last 16 ms of a launch, and the
             closed loop had been tuned on that error (docs/closed_loop.md); on by default since
             the launch tracks the planned momentum (``WbcConfig.w_angular_momentum``).
+        sole_contact_timeconst: time constant of the heel and toe spheres' contact with the
+            ground, MuJoCo's ``solref`` (its damping ratio stays 1): how soft the ground under the
+            soles is [s]. The default is MuJoCo's 0.02 s, on which the controllers were tuned:
+            the soles sink up to 16 mm at a touchdown. 0.005 s is a firmer floor (docs/closed_loop.md
+            measures the jumps on both). At least two physics steps (MuJoCo's stability bound).
     """
 
     physics_rate_hz: float = 1000.0
@@ -73,6 +79,7 @@ class SimConfig:
     max_disturbance_duration: float = 2.0
     contact_force_threshold: float = 20.0
     forward_before_sensing: bool = True
+    sole_contact_timeconst: float = 0.02
 
     def __post_init__(self) -> None:
         if self.physics_rate_hz not in (1000.0, 2000.0):
@@ -81,6 +88,11 @@ class SimConfig:
         if self.control_rate_hz <= 0 or abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(
                 f"control_rate_hz ({self.control_rate_hz}) must divide physics_rate_hz ({self.physics_rate_hz})"
+            )
+        if not math.isfinite(self.sole_contact_timeconst) or self.sole_contact_timeconst < 2.0 / self.physics_rate_hz:
+            raise ConfigError(
+                f"sole_contact_timeconst must be at least two physics steps ({2.0 / self.physics_rate_hz} s), "
+                f"got {self.sole_contact_timeconst}"
             )
         if self.fallback not in ("damping", "zero"):
             raise ConfigError(f"fallback must be 'damping' or 'zero', got {self.fallback!r}")

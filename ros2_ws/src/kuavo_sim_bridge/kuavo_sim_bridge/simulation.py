@@ -121,6 +121,9 @@ class KuavoSim:
             "l_sole": {int(g) for g, n in zip(k.contact_geom_ids, k.contact_frames, strict=True) if n.startswith("l_")},
             "r_sole": {int(g) for g, n in zip(k.contact_geom_ids, k.contact_frames, strict=True) if n.startswith("r_")},
         }
+        for geoms in self._foot_geoms.values():
+            for g in geoms:
+                self.model.geom_solref[g, 0] = self.config.sole_contact_timeconst
         self._sole_sites = {n: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n) for n in self._foot_geoms}
         self._gyro_adr = self.model.sensor("imu_gyro").adr[0]
         self._acc_adr = self.model.sensor("imu_acc").adr[0]

@@ -134,6 +134,31 @@ def test_standing_foot_wrenches_carry_the_weight():
     np.testing.assert_allclose(total, [0.0, 0.0, 34.5 * 9.81], atol=0.02 * 34.5 * 9.81)
 
 
+def _sole_penetration(sim) -> float:
+    """The deepest heel or toe sphere's penetration into the ground [m]."""
+    radius = sim.kuavo.params.foot.contact_radius
+    centres = sim.data.geom_xpos[[g for geoms in sim._foot_geoms.values() for g in geoms]]
+    return float(radius - centres[:, 2].min())
+
+
+def test_the_soles_contact_time_constant_is_the_models_by_default_and_sets_how_far_they_sink():
+    default = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
+    model = mujoco.MjModel.from_xml_path(str(default.kuavo.mjcf_path))
+    np.testing.assert_array_equal(default.model.geom_solref, model.geom_solref)  # the MJCF's, untouched
+    firm = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False), sole_contact_timeconst=0.005))
+    soles = [g for geoms in firm._foot_geoms.values() for g in geoms]
+    np.testing.assert_array_equal(firm.model.geom_solref[soles], [[0.005, 1.0]] * 4)
+    others = np.setdiff1d(np.arange(firm.model.ngeom), soles)
+    np.testing.assert_array_equal(firm.model.geom_solref[others], model.geom_solref[others])
+    for sim in (default, firm):
+        hold(sim, 1000)
+    # Standing on the same weight: 1.1 mm deep with 0.02 s, 0.5 mm with 0.005 s (solimp's 1 mm
+    # width shares the depth with the time constant).
+    soft, stiff = _sole_penetration(default), _sole_penetration(firm)
+    assert soft > 8e-4
+    assert stiff < soft / 1.5
+
+
 def test_imu_reads_gravity_when_standing():
     sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
     frames = hold(sim, 1000)
@@ -171,6 +196,8 @@ def test_two_kilohertz_physics():
         ({"fallback": "explode"}, "fallback"),
         ({"nosie": {}}, "unknown key"),
         ({"noise": {"gyro": "loud"}}, "number"),
+        ({"sole_contact_timeconst": 0.001}, "two physics steps"),
+        ({"sole_contact_timeconst": float("nan")}, "sole_contact_timeconst"),
     ],
 )
 def test_config_errors(raw, reason):
