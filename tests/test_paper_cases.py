@@ -66,6 +66,22 @@ def test_case3_at_24_cm_all_land():
     assert standing_still(trace)
 
 
+def test_case3_at_26_cm_all_land_on_a_firmer_floor():
+    """``scenarios/case3_26cm_firm.yaml``: three of the library's in_place_0.26 (0.26 m apex
+    rise, 0.45 s of flight), noise on, seed 0, the soles' contact time constant 0.005 s instead
+    of 0.02 s. Measured, seeds 0–7: 24 of 24 land, 8 of 8 standing still; CoM rise
+    0.234–0.238 m, peak tilt 18.8–21.6° (on the default floor 4 of 8 seeds land all three)."""
+    trace = run_jumps(load_scenario("case3_26cm_firm").scenario)
+    assert len(trace.jumps) == 3 and not trace.fallen
+    for jump in trace.jumps:
+        assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
+        assert jump.com_apex - jump.com_height_before > 0.22
+        assert jump.foot_clearance > 0.22
+        assert abs(jump.distance) < 0.06
+    assert trace.tilt_deg.max() < 25.0
+    assert standing_still(trace)
+
+
 @pytest.fixture(scope="module")
 def case1():
     return run_jumps(load_scenario("case1").scenario)
