@@ -55,15 +55,7 @@ def test_case3_at_24_cm_all_land():
     The scenario turns the estimator's velocity gate on. Measured, seeds 0–8: 27 of 27 land, 9 of
     9 standing still; CoM rise 0.220–0.224 m, foot clearance 0.235–0.252 m, distance −0.010 to
     −0.021 m, peak tilt 14.7–17.7° (the plan's own 12.0°)."""
-    trace = run_jumps(load_scenario("case3_24cm").scenario)
-    assert len(trace.jumps) == 3 and not trace.fallen
-    for jump in trace.jumps:
-        assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
-        assert jump.com_apex - jump.com_height_before > 0.20
-        assert jump.foot_clearance > 0.20
-        assert abs(jump.distance) < 0.05
-    assert trace.tilt_deg.max() < 20.0
-    assert standing_still(trace)
+    _assert_three_in_place_jumps_land("case3_24cm", rise=0.20, drift=0.05, tilt=20.0)
 
 
 def test_case3_at_26_cm_all_land_on_a_firmer_floor():
@@ -71,14 +63,20 @@ def test_case3_at_26_cm_all_land_on_a_firmer_floor():
     rise, 0.45 s of flight), noise on, seed 0, the soles' contact time constant 0.005 s instead
     of 0.02 s. Measured, seeds 0–7: 24 of 24 land, 8 of 8 standing still; CoM rise
     0.234–0.238 m, peak tilt 18.8–21.6° (on the default floor 4 of 8 seeds land all three)."""
-    trace = run_jumps(load_scenario("case3_26cm_firm").scenario)
+    _assert_three_in_place_jumps_land("case3_26cm_firm", rise=0.22, drift=0.06, tilt=25.0)
+
+
+def _assert_three_in_place_jumps_land(scenario: str, rise: float, drift: float, tilt: float) -> None:
+    """All three land, each rising (CoM and feet) more than ``rise`` [m] and drifting less than
+    ``drift`` [m]; the largest tilt, the launches' lean included, below ``tilt`` [deg]; standing still."""
+    trace = run_jumps(load_scenario(scenario).scenario)
     assert len(trace.jumps) == 3 and not trace.fallen
     for jump in trace.jumps:
         assert jump.landed and jump.takeoff is not None and jump.touchdown is not None
-        assert jump.com_apex - jump.com_height_before > 0.22
-        assert jump.foot_clearance > 0.22
-        assert abs(jump.distance) < 0.06
-    assert trace.tilt_deg.max() < 25.0
+        assert jump.com_apex - jump.com_height_before > rise
+        assert jump.foot_clearance > rise
+        assert abs(jump.distance) < drift
+    assert trace.tilt_deg.max() < tilt
     assert standing_still(trace)
 
 
