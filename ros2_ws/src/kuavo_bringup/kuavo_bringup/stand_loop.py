@@ -112,8 +112,9 @@ def make_sim(
         "noise": {"enabled": noise},
     }
     overrides = overrides or {}
-    if set(overrides) & set(own):
-        raise ConfigError(f"set {', '.join(sorted(set(overrides) & set(own)))} through the scenario's own fields")
+    clash = sorted(set(overrides) & set(own))
+    if clash:
+        raise ConfigError(f"set {', '.join(clash)} through the scenario's own fields")
     config = from_dict(SimConfig, {**own, **overrides}, "sim_overrides: ")
     sim = KuavoSim(config, kuavo)
     for d in disturbances:
