@@ -3,10 +3,13 @@
 import contextlib
 import signal
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.srv import GetParameters
+from rclpy.parameter import parameter_value_to_python
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
@@ -16,12 +19,15 @@ from kuavo_bringup.ros_scenarios import (
     SIM_TOPICS,
     DisturbanceSpec,
     HoldScenario,
+    JumpGraphScenario,
     expectations,
     hold_graph_nodes,
+    jump_graph_nodes,
     run_hold_scenario,
     wait_for_recorded,
 )
 from kuavo_description.model import load_kuavo
+from kuavo_description.typed_config import ConfigError
 from kuavo_sim_bridge.codec import to_time
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -220,3 +226,68 @@ def test_sigterm_finalises_the_bag(tmp_path):
     assert (bag / "metadata.yaml").is_file()
     assert bag_io.counts_rosbags(bag) == bag_io.counts_mcap(bag)
     assert bag_io.counts_rosbags(bag)["/joint_states"] > 100
+
+
+def test_a_scenarios_overrides_become_the_nodes_parameters_and_bad_ones_are_errors_before_any_process():
+    s = JumpGraphScenario(
+        sim_overrides={"sole_contact_timeconst": 0.005, "fall_tilt_deg": 50},
+        estimator_overrides={"velocity_gate": True},
+    )
+    nodes = {n.name: n.overrides for n in jump_graph_nodes(s, Path("/nonexistent"))}
+    assert nodes["sim_node"]["sole_contact_timeconst"] == 0.005
+    # an integer for a double field: ROS would refuse to declare the parameter from it
+    assert nodes["sim_node"]["fall_tilt_deg"] == 50.0 and isinstance(nodes["sim_node"]["fall_tilt_deg"], float)
+    assert nodes["estimator_node"] == {"velocity_gate": True}
+    assert (
+        "sole_contact_timeconst"
+        not in {n.name: n.overrides for n in jump_graph_nodes(JumpGraphScenario(), Path("/x"))}["sim_node"]
+    )
+    bad = [
+        ({"sim_overrides": {"sole_contact_timeconstant": 0.005}}, "unknown key"),
+        ({"sim_overrides": {"seed": 3}}, "scenario's own fields"),
+        ({"sim_overrides": {"noise": {"enabled": False}}}, "scenario's own fields"),
+        ({"sim_overrides": {"sole_contact_timeconst": 0.001}}, "sole_contact_timeconst"),  # < 2 physics steps
+        ({"sim_overrides": {"duration": 3.0}}, "unknown key"),  # sim_node's own parameter, set by the runner
+        ({"estimator_overrides": {"velocity_gates": True}}, "unknown key"),
+        ({"estimator_overrides": {"velocity_gate": 1}}, "true/false"),
+    ]
+    for kwargs, message in bad:
+        for cls in (JumpGraphScenario, HoldScenario):
+            with pytest.raises(ConfigError, match=message):
+                cls(**kwargs)
+
+
+def test_the_overrides_reach_the_running_nodes(tmp_path):
+    """The live sim_node and estimator_node report the overridden parameters (GetParameters),
+    and the sim's summary the SimConfig it ran."""
+    names = {"/sim_node": ["sole_contact_timeconst", "fall_tilt_deg"], "/estimator_node": ["velocity_gate"]}
+    seen = {}
+
+    def inject(graph):
+        for node, params in names.items():
+            reply = graph.call(GetParameters, f"{node}/get_parameters", GetParameters.Request(names=params))
+            seen[node] = [parameter_value_to_python(v) for v in reply.values]
+
+    s = HoldScenario(
+        duration=0.2,
+        record=False,
+        sim_overrides={"sole_contact_timeconst": 0.005, "fall_tilt_deg": 50},
+        estimator_overrides={"velocity_gate": True},
+    )
+    r = run_hold_scenario(s, tmp_path, inject=inject)
+    assert seen == {"/sim_node": [0.005, 50.0], "/estimator_node": [True]}
+    assert r.sim_summary["config"]["sole_contact_timeconst"] == 0.005 and r.sim_summary["ticks"] == 100
+    assert r.sim_summary["config"]["noise.enabled"] is True  # the scenario's own field, unchanged
+
+
+def test_kuavo_graph_rejects_a_bad_override_before_starting_anything(capsys):
+    from kuavo_bringup.ros_cli import graph_main
+
+    for argv, message in (
+        (["--set-sim", "sole_contact_timeconstant=0.005"], "unknown key"),
+        (["--jumps", "0", "--set-estimator", "velocity_gate=maybe"], "true/false"),
+        (["--set-sim", "sole_contact_timeconst"], "expected FIELD=VALUE"),
+    ):
+        with pytest.raises(SystemExit) as e:
+            graph_main(argv)
+        assert e.value.code == 2 and message in capsys.readouterr().err, argv

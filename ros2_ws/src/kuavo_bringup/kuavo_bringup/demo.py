@@ -287,7 +287,13 @@ def run_jump_graph_part(part: GraphJumps, out: Path) -> dict:
     reviewed = review(r.bag, quiet=True)[str(r.bag)]
     row = {"scenario": part.name}
     if part.compare:
-        twin = JumpScenario(rest=scenario.rest, noise=scenario.noise, seed=scenario.seed)
+        twin = JumpScenario(
+            rest=scenario.rest,
+            noise=scenario.noise,
+            seed=scenario.seed,
+            sim_overrides=scenario.sim_overrides,
+            estimator_overrides=scenario.estimator_overrides,
+        )
         comparison = run_in_process_twin(r.bag, out / "in-process" / "bag", twin)
         (out / "comparison.json").write_text(json.dumps(comparison.to_dict(), indent=2) + "\n")
         errors = ", ".join(f"{k} {w.com:.1e} m" for k, w in comparison.windows.items())

@@ -24,11 +24,19 @@ from datetime import datetime
 from pathlib import Path
 
 import rclpy
+import yaml
 from geometry_msgs.msg import Twist, WrenchStamped
 from std_srvs.srv import SetBool, Trigger
 
-from kuavo_bringup.ros_scenarios import DisturbanceSpec, HoldScenario, run_hold_scenario
+from kuavo_bringup.ros_scenarios import (
+    DisturbanceSpec,
+    HoldScenario,
+    JumpGraphScenario,
+    run_hold_scenario,
+    run_jump_graph,
+)
 from kuavo_description.ros_common import GraphNode
+from kuavo_description.typed_config import unflatten
 
 
 def graph_main(argv: list[str]) -> int:
@@ -72,7 +80,7 @@ def graph_main(argv: list[str]) -> int:
         default=0.0,
         metavar="M",
         help="jumping graph: the in-place jumps' CoM apex rise [m] (/cmd_jump linear.z; 0: the default in_place, "
-        "0.10 m; the library spans 0.10-0.20 m)",
+        "0.10 m; the library spans 0.10-0.26 m)",
     )
     parser.add_argument("--noise", action="store_true", help="sensor noise on (jumping graph)")
     parser.add_argument(
@@ -99,6 +107,21 @@ def graph_main(argv: list[str]) -> int:
         default="solve",
         help="jumping graph: re-solve each chained jump, or take the library's stored chained entry",
     )
+    parser.add_argument(
+        "--set-sim",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="another SimConfig field for sim_node (e.g. sole_contact_timeconst=0.005), as a scenario's "
+        "sim_overrides; repeatable",
+    )
+    parser.add_argument(
+        "--set-estimator",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="an EstimatorConfig field for estimator_node (e.g. velocity_gate=true); repeatable",
+    )
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
@@ -111,33 +134,53 @@ def graph_main(argv: list[str]) -> int:
             force_W=tuple(args.push_force or (0.0, 0.0, 0.0)),
             torque_W=tuple(args.push or (0.0, 0.0, 0.0)),
         )
-    if args.jumps is not None:
-        from kuavo_bringup.ros_scenarios import JumpGraphScenario, run_jump_graph
-
-        jump_scenario = JumpGraphScenario(
-            velocities=tuple(args.jumps),
-            apex_rise=args.apex_rise,
-            chain=args.chain,
-            keep=args.keep,
-            chained_plans=args.chained_plans,
-            seed=args.seed,
-            noise=args.noise,
-            control_rate_hz=args.control_rate,
-            disturbance=push,
-        )
-        result = run_jump_graph(jump_scenario, out, log=sys.stdout, quiet=False, plan_timeout=args.plan_timeout)
-        return _report(result, out)
-    scenario = HoldScenario(
-        duration=args.duration,
-        mode=args.mode,
-        seed=args.seed,
-        control_rate_hz=args.control_rate,
-        disturbance=push,
-        record=not args.no_record,
-        controller=args.controller,
-    )
-    result = run_hold_scenario(scenario, out, log=sys.stdout, quiet=False)
+    try:  # a bad override is the command line's error (ConfigError is a ValueError)
+        overrides = {
+            "sim_overrides": _assignments(args.set_sim),
+            "estimator_overrides": _assignments(args.set_estimator),
+        }
+        if args.jumps is not None:
+            scenario = JumpGraphScenario(
+                velocities=tuple(args.jumps),
+                apex_rise=args.apex_rise,
+                chain=args.chain,
+                keep=args.keep,
+                chained_plans=args.chained_plans,
+                seed=args.seed,
+                noise=args.noise,
+                control_rate_hz=args.control_rate,
+                disturbance=push,
+                **overrides,
+            )
+        else:
+            scenario = HoldScenario(
+                duration=args.duration,
+                mode=args.mode,
+                seed=args.seed,
+                control_rate_hz=args.control_rate,
+                disturbance=push,
+                record=not args.no_record,
+                controller=args.controller,
+                **overrides,
+            )
+    except ValueError as e:
+        parser.error(str(e))
+    if isinstance(scenario, JumpGraphScenario):
+        result = run_jump_graph(scenario, out, log=sys.stdout, quiet=False, plan_timeout=args.plan_timeout)
+    else:
+        result = run_hold_scenario(scenario, out, log=sys.stdout, quiet=False)
     return _report(result, out)
+
+
+def _assignments(items: list[str]) -> dict:
+    """``["a=1", "b.c=true"]`` -> ``{"a": 1, "b": {"c": True}}``, each value read as YAML."""
+    flat = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"expected FIELD=VALUE, got {item!r}")
+        flat[key.strip()] = yaml.safe_load(value)
+    return unflatten(flat)
 
 
 def _report(result, out: Path) -> int:

@@ -27,6 +27,9 @@ from geometry_msgs.msg import WrenchStamped
 from std_srvs.srv import SetBool, Trigger
 
 from kuavo_bringup.ros_graph import Graph, GraphError, NodeSpec, TopicExpectation
+from kuavo_bringup.stand_loop import sim_config
+from kuavo_description.typed_config import dotted, flatten, from_dict
+from kuavo_sim_bridge.estimator import EstimatorConfig
 
 SIM_TOPICS = (
     "/clock",
@@ -61,7 +64,29 @@ class HoldScenario:
     record: bool = True
     estimator: bool = True
     controller: str = "hold"  # "hold" (joint PD) or "wbc" (ik_node + wbc_node; needs the estimator)
-    sim_overrides: dict = field(default_factory=dict)
+    sim_overrides: dict = field(default_factory=dict)  # other SimConfig fields, as a jump scenario's
+    estimator_overrides: dict = field(default_factory=dict)  # EstimatorConfig fields
+
+    def __post_init__(self) -> None:
+        override_params(self)
+
+
+def override_params(s) -> tuple[dict, dict]:
+    """The sim node's and the estimator node's parameters for ``s.sim_overrides`` and
+    ``s.estimator_overrides`` (dotted names, each value of its field's type: ROS will not
+    declare a double parameter from an integer).
+
+    Raises:
+        ConfigError: an override the in-process loops would reject. A node ignores a
+            parameter it does not declare, so a typo would pass unnoticed there, and one of the
+            runner's own settings would be overridden.
+    """
+    sim = flatten(sim_config(s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.sim_overrides))
+    estimator = flatten(from_dict(EstimatorConfig, s.estimator_overrides, "estimator_overrides: "))
+    return (
+        {k: sim[k] for k in dotted(s.sim_overrides)},
+        {k: estimator[k] for k in dotted(s.estimator_overrides)},
+    )
 
 
 @dataclass(frozen=True)
@@ -75,6 +100,7 @@ class ScenarioResult:
 
 
 def hold_graph_nodes(s: HoldScenario, out: Path) -> list[NodeSpec]:
+    sim_params, estimator_params = override_params(s)
     sim = NodeSpec(
         "sim_node",
         "kuavo_sim_bridge",
@@ -89,7 +115,7 @@ def hold_graph_nodes(s: HoldScenario, out: Path) -> list[NodeSpec]:
             "duration": s.duration,
             "summary_path": str(out / "sim_summary.json"),
             "disturbance_duration": (s.disturbance.duration if s.disturbance else 0.1),
-            **s.sim_overrides,
+            **sim_params,
         },
     )
     if s.controller == "hold":
@@ -106,7 +132,7 @@ def hold_graph_nodes(s: HoldScenario, out: Path) -> list[NodeSpec]:
     else:
         raise ValueError(f"controller must be 'hold' or 'wbc', got {s.controller!r}")
     if s.estimator:
-        nodes.append(NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node"))
+        nodes.append(NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node", overrides=estimator_params))
     if s.record:
         nodes.append(
             NodeSpec("recorder_node", "kuavo_sim_bridge", "recorder_node", overrides={"output": str(out / "bag")})
@@ -353,6 +379,13 @@ class JumpGraphScenario:
         seed, noise: sensor noise.
         control_rate_hz, physics_rate_hz: loop rates [Hz].
         disturbance: a torso wrench sent on /disturbance before the clock starts.
+        sim_overrides: other fields of the sim node's SimConfig (e.g. ``sole_contact_timeconst``),
+            as :attr:`kuavo_bringup.jump_loop.JumpScenario.sim_overrides` in-process.
+        estimator_overrides: fields of the estimator node's EstimatorConfig (e.g. ``velocity_gate``).
+
+    Raises:
+        ConfigError: an override the in-process loop would reject (unknown field, wrong type,
+            or one of the fields above).
     """
 
     velocities: tuple[float, ...] = (0.0,)
@@ -369,6 +402,11 @@ class JumpGraphScenario:
     control_rate_hz: float = 500.0
     physics_rate_hz: float = 1000.0
     disturbance: DisturbanceSpec | None = None
+    sim_overrides: dict = field(default_factory=dict)
+    estimator_overrides: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        override_params(self)
 
     @property
     def duration(self) -> float:
@@ -413,6 +451,7 @@ def _touchdown_offset(velocity: float, chained: bool, apex_rise: float) -> float
 
 def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
     control_period = 1.0 / s.control_rate_hz
+    sim_params, estimator_params = override_params(s)
     return [
         NodeSpec(
             "sim_node",
@@ -430,9 +469,10 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
                 # lockstep: wait for the controllers however loaded the 2 cores are (8 processes)
                 "command_timeout": 30.0,
                 "disturbance_duration": s.disturbance.duration if s.disturbance else 0.1,
+                **sim_params,
             },
         ),
-        NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node"),
+        NodeSpec("estimator_node", "kuavo_sim_bridge", "estimator_node", overrides=estimator_params),
         NodeSpec(
             "planner_node",
             "cdm_planner",

@@ -105,6 +105,23 @@ def make_sim(
 
     ``overrides``: other :class:`~kuavo_sim_bridge.config.SimConfig` fields (e.g. ``sole_contact_timeconst``).
     """
+    sim = KuavoSim(sim_config(control_rate_hz, physics_rate_hz, seed, noise, overrides), kuavo)
+    for d in disturbances:
+        sim.add_disturbance(d)
+    return sim
+
+
+def sim_config(
+    control_rate_hz: float, physics_rate_hz: float, seed: int, noise: bool, overrides: dict | None = None
+) -> SimConfig:
+    """A scenario's :class:`SimConfig`: its rates, seed and noise switch, and ``overrides``, any
+    other field (the in-process loops and the node-graph runner check a scenario's
+    ``sim_overrides`` through this one function).
+
+    Raises:
+        ConfigError: ``overrides`` sets one of the scenario's own fields, names an unknown
+            field, or gives a value of the wrong type or out of range.
+    """
     own = {
         "control_rate_hz": control_rate_hz,
         "physics_rate_hz": physics_rate_hz,
@@ -115,11 +132,7 @@ def make_sim(
     clash = sorted(set(overrides) & set(own))
     if clash:
         raise ConfigError(f"set {', '.join(clash)} through the scenario's own fields")
-    config = from_dict(SimConfig, {**own, **overrides}, "sim_overrides: ")
-    sim = KuavoSim(config, kuavo)
-    for d in disturbances:
-        sim.add_disturbance(d)
-    return sim
+    return from_dict(SimConfig, {**own, **overrides}, "sim_overrides: ")
 
 
 class EstimatedState:

@@ -67,6 +67,17 @@ def flatten(config: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def dotted(raw: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested plain dict -> flat ``{"noise.gyro": ...}`` (ROS parameter names); inverse of :func:`unflatten`."""
+    out = {}
+    for key, value in raw.items():
+        if isinstance(value, dict):
+            out.update(dotted(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
     """Inverse of :func:`flatten` for plain dicts."""
     out: dict[str, Any] = {}

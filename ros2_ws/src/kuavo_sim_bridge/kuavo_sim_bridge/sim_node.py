@@ -46,6 +46,7 @@ from kuavo_description.ros_common import (
     run_node,
     running,
 )
+from kuavo_description.typed_config import flatten
 from kuavo_sim_bridge import codec
 from kuavo_sim_bridge.config import SimConfig
 from kuavo_sim_bridge.simulation import CommandRejected, DisturbanceRejected, KuavoSim, SteppingClock
@@ -289,6 +290,7 @@ class SimNode(GraphNode):
             "fall_reason": self.fall_reason,
             "saturated_commands": self.sim.saturated_commands,
             **self.counts,
+            "config": flatten(self.sim.config),
         }
 
 
