@@ -58,11 +58,24 @@ def test_case3_at_24_cm_all_land():
     _assert_three_in_place_jumps_land("case3_24cm", rise=0.20, drift=0.05, tilt=20.0)
 
 
+def test_case3_at_26_cm_all_land():
+    """``scenarios/case3_26cm.yaml``: three of the library's in_place_0.26 (0.26 m apex rise,
+    0.45 s of flight, the plan's angular momentum bounded at 0.5 N·m·s), noise on, seed 0, the
+    estimator's velocity gate on. Measured, seeds 0–7: 24 of 24 land, 7 of 8 standing still
+    0.3 s after the third; CoM rise 0.231–0.238 m, foot clearance 0.242–0.275 m, peak tilt
+    17.4–19.8° (from takeoff on 15.4–19.8°), each jump 0.059–0.101 m backwards. With the
+    unbounded plan (pitch momentum up to 2.77 N·m·s in the launch) all three landed for 4 of
+    seeds 0–6, their jumps 0.051–0.063 m backwards."""
+    _assert_three_in_place_jumps_land("case3_26cm", rise=0.22, drift=0.12, tilt=25.0)
+
+
 def test_case3_at_26_cm_all_land_on_a_firmer_floor():
     """``scenarios/case3_26cm_firm.yaml``: three of the library's in_place_0.26 (0.26 m apex
     rise, 0.45 s of flight), noise on, seed 0, the soles' contact time constant 0.005 s instead
-    of 0.02 s. Measured, seeds 0–7: 24 of 24 land, 8 of 8 standing still; CoM rise
-    0.234–0.238 m, peak tilt 18.8–21.6° (on the default floor 4 of 8 seeds land all three)."""
+    of 0.02 s. Measured, seeds 0–7: 23 of 24 land (seed 5 falls in its second), 6 of 8
+    standing still; CoM rise 0.233–0.240 m, peak tilt from takeoff 14.2–18.9° (the fall's
+    aside), takeoff pitch momentum +0.10 to +0.17 N·m·s (the fall's +0.38) against +0.31 to
+    +0.43 on the default floor. With the unbounded plan: 24 of 24, peak tilt 18.8–21.6°."""
     _assert_three_in_place_jumps_land("case3_26cm_firm", rise=0.22, drift=0.06, tilt=25.0)
 
 

@@ -7,6 +7,7 @@ the config; the knot spacing is Table II's 50 ms.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,12 @@ class JumpSpec:
         dt: knot spacing [s] (Table II: 50 ms).
         max_tilt_deg: bound on the torso's tilt from vertical at every knot [deg] (None: only
             Eq. (7)'s orientation cost, ``PlannerConfig.w_orientation``, keeps it level).
+        max_angular_momentum: bound on each component of the centroidal angular momentum at
+            every knot [N·m·s] (None: unbounded). Without it the higher in-place plans swing
+            the torso and legs through the launch, the pitch momentum rising to 2–3 N·m·s and
+            reversing to 0 in the last launch interval, which the robot does not follow on
+            MuJoCo's soft floor (``in_place_0.26``: the feet creep back and lift their heels
+            in the last 6 ms).
         sagittal: keep the motion in the sagittal plane: the base on y = 0 without roll or
             yaw, the legs mirror images (equal joint angles: the right hip's yaw and roll axes
             are mirrored).
@@ -47,6 +54,7 @@ class JumpSpec:
     horizon: float = 2.0
     dt: float = 0.05
     max_tilt_deg: float | None = None
+    max_angular_momentum: float | None = None
     sagittal: bool = False
     start_from: str | None = None
 
@@ -60,6 +68,10 @@ class JumpSpec:
             raise ValueError(f"jump {self.name}: non-finite values")
         if self.max_tilt_deg is not None and not 0.0 < self.max_tilt_deg < 90.0:
             raise ValueError(f"jump {self.name}: max_tilt_deg must be in (0, 90), got {self.max_tilt_deg}")
+        if self.max_angular_momentum is not None and not 0.0 < self.max_angular_momentum < math.inf:
+            raise ValueError(
+                f"jump {self.name}: max_angular_momentum must be positive and finite, got {self.max_angular_momentum}"
+            )
         if self.launch_duration + self.flight_duration >= self.horizon:
             raise ValueError(f"jump {self.name}: launch + flight must leave time to land within the horizon")
 
@@ -109,9 +121,16 @@ IN_PLACE_HIGH = JumpSpec("in_place_0.2", takeoff_velocity_x=0.0, apex_rise=0.20,
 # (2095–2492 against 1133, sagittal or not, cold or continued from 0.26 m, 12 to 18 m/s² of
 # launch acceleration), the hips at the 0.9 τ_max bound and the torso swung 29–33° in flight;
 # the robot fell on landing. With 0.5 s of flight IPOPT did not converge in 3000 iterations.
+# in_place_0.26 bounds its angular momentum at 0.5 N·m·s (``max_angular_momentum``): unbounded,
+# its pitch momentum rose to 2.77 N·m·s and reversed to 0 in the last launch interval, with the
+# torso whipping back at 7 rad/s, and all three jumps of case3_26cm landed for 4 of seeds 0–7;
+# bounded (cost 1358 against 1133; the torso leans 20° into the launch instead of 15°), for 8 of
+# 8 (docs/closed_loop.md). 0.28 m with the same bound converged cold in 2003 iterations (453 s,
+# the hips at the 0.9 τ_max bound) and rose 0.22–0.24 m in closed loop, no higher than 0.26 m's
+# plan, landing all three for one of seeds 0–1.
 IN_PLACE_HIGHER = (
     JumpSpec("in_place_0.24", takeoff_velocity_x=0.0, apex_rise=0.24, flight_duration=0.45),
-    JumpSpec("in_place_0.26", takeoff_velocity_x=0.0, apex_rise=0.26, flight_duration=0.45),
+    JumpSpec("in_place_0.26", takeoff_velocity_x=0.0, apex_rise=0.26, flight_duration=0.45, max_angular_momentum=0.5),
 )
 FORWARD = (
     *(JumpSpec(f"forward_{v:.1f}", takeoff_velocity_x=v, flight_duration=0.3) for v in (0.5, 1.0, 1.5)),

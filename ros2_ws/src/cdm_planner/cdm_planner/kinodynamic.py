@@ -19,6 +19,8 @@ Constraints:
 * joint position limits (Table I);
 * where the jump sets one (:attr:`JumpSpec.max_tilt_deg`), a bound θ on the torso's tilt
   from vertical: x² + y² ≤ sin²(θ/2) on the quaternion (cos tilt = 1 − 2(x² + y²));
+* where the jump sets one (:attr:`JumpSpec.max_angular_momentum`), a bound on each component
+  of the centroidal angular momentum, |h_k| ≤ L at every knot;
 * where the jump asks for it (:attr:`JumpSpec.sagittal`), motion in the sagittal plane: base
   y = 0, quaternion x = z = 0 (pitch only), the left joints = the right ones (the right hip's
   yaw and roll axes are mirrored), at the knots the boundary conditions do not already fix;
@@ -274,7 +276,7 @@ class KinodynamicPlanner:
 
     def _key(self, spec: JumpSpec, mode: str) -> tuple:
         schedule = (spec.n_intervals, spec.dt, tuple(spec.stance().tolist()), spec.takeoff_knot)
-        return (*schedule, spec.apex_rise is None, spec.max_tilt_deg, spec.sagittal, mode)
+        return (*schedule, spec.apex_rise is None, spec.max_tilt_deg, spec.max_angular_momentum, spec.sagittal, mode)
 
     def _problem(self, spec: JumpSpec, mode: str) -> _Problem:
         key = self._key(spec, mode)
@@ -340,6 +342,8 @@ class KinodynamicPlanner:
             opti.subject_to(opti.bounded(kuavo.position_lower, q[joints], kuavo.position_upper))
             if spec.max_tilt_deg is not None:
                 opti.subject_to(q[3] ** 2 + q[4] ** 2 <= math.sin(math.radians(spec.max_tilt_deg) / 2) ** 2)
+            if spec.max_angular_momentum is not None:
+                opti.subject_to(opti.bounded(-spec.max_angular_momentum, H[:, k], spec.max_angular_momentum))
             if spec.sagittal and k > 0:  # k = 0 is q* (symmetric); q̇ follows from the integration
                 opti.subject_to(ca.vertcat(q[1], q[3], q[5]) == 0.0)
                 if k < N:  # the joints at N are q*

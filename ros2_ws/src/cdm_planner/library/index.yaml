@@ -29,6 +29,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: null
+    max_angular_momentum: null
     sagittal: false
     start_from: null
   file: in_place.npz
@@ -93,6 +94,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: null
+    max_angular_momentum: null
     sagittal: false
     start_from: null
   file: in_place_0.2.npz
@@ -158,6 +160,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: null
+    max_angular_momentum: null
     sagittal: false
     start_from: null
   file: in_place_0.24.npz
@@ -223,62 +226,63 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: null
+    max_angular_momentum: 0.5
     sagittal: false
     start_from: null
   file: in_place_0.26.npz
-  sha256: 46dadbc050f250eb41ebb245d5f6276bb418e2fb034bbd6563f40063cc1b6838
+  sha256: ca401d025001d19f6ad0121e0c60cbaa538031860fc951a658724267eb3aae15
   solver:
     status: Solve_Succeeded
-    iterations: 20
-    wall_time_s: 2.52
-    cost: 1132.8710908968617
+    iterations: 21
+    wall_time_s: 22.188
+    cost: 1357.6973254513032
   torque_peak_ratio:
     l_hip_yaw: 0.0
     l_hip_roll: 0.0
-    l_hip_pitch: 0.34
-    l_knee_pitch: 0.7022
-    l_ankle_pitch: 0.2423
+    l_hip_pitch: 0.4247
+    l_knee_pitch: 0.5614
+    l_ankle_pitch: 0.273
     r_hip_yaw: 0.0
     r_hip_roll: 0.0
-    r_hip_pitch: 0.34
-    r_knee_pitch: 0.7022
-    r_ankle_pitch: 0.2423
+    r_hip_pitch: 0.4247
+    r_knee_pitch: 0.5614
+    r_ankle_pitch: 0.273
   verification:
-    linear_dynamics: 1.71e-13
-    angular_dynamics: 2.13e-14
-    integration: 4.44e-16
-    configuration: 9.78e-16
-    momentum: 1.42e-14
-    com: 3.33e-16
-    contact_points: 1.13e-15
-    stance_slip: 7.26e-16
-    flight_force: 1.96e-14
+    linear_dynamics: 2.27e-13
+    angular_dynamics: 2.03e-11
+    integration: 1.02e-13
+    configuration: 2.21e-13
+    momentum: 1.49e-11
+    com: 3.98e-13
+    contact_points: 1.63e-13
+    stance_slip: 7.78e-13
+    flight_force: 4.16e-11
     pyramid: 0.0
-    friction: 1.68e-14
-    beta_negative: 7.22e-15
-    force_limit: -1720.0
-    xi_margin: -0.0217
+    friction: 3.43e-11
+    beta_negative: 1.42e-11
+    force_limit: -1710.0
+    xi_margin: -0.0245
     joint_limit: 2.09e-08
-    torque_ratio: 0.702
-    quaternion_norm: 2.22e-16
-    tilt: 15.0
-    takeoff_velocity_error: 6.15e-19
-    apex_rise_error: 5.55e-17
+    torque_ratio: 0.561
+    quaternion_norm: 1.27e-13
+    tilt: 20.3
+    takeoff_velocity_error: 4.34e-16
+    apex_rise_error: 4.41e-13
   base_wrench_max:
-  - 589.201
+  - 702.042
   - 0.0
-  - 554.38
+  - 705.894
   - 0.0
-  - 31.156
+  - 38.366
   - 0.0
   targets:
     takeoff_velocity_x: -0.0
-    takeoff_velocity_z: 2.208542
+    takeoff_velocity_z: 2.206707
     apex_rise: 0.26
-    peak_com_rise: 0.260278
-    foot_clearance: 0.228566
-    flight_distance: -5.5e-05
-    final_x: -0.001875
+    peak_com_rise: 0.26056
+    foot_clearance: 0.222863
+    flight_distance: -3.2e-05
+    final_x: 0.000188
 - spec:
     name: forward_0.5
     takeoff_velocity_x: 0.5
@@ -288,6 +292,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: null
+    max_angular_momentum: null
     sagittal: false
     start_from: null
   file: forward_0.5.npz
@@ -352,6 +357,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: null
+    max_angular_momentum: null
     sagittal: false
     start_from: null
   file: forward_1.0.npz
@@ -416,6 +422,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: null
+    max_angular_momentum: null
     sagittal: false
     start_from: null
   file: forward_1.5.npz
@@ -480,6 +487,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: 30.0
+    max_angular_momentum: null
     sagittal: true
     start_from: null
   file: forward_2.0.npz
@@ -545,6 +553,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: 30.0
+    max_angular_momentum: null
     sagittal: true
     start_from: forward_0.5
   file: chained_0.5.npz
@@ -610,6 +619,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: 30.0
+    max_angular_momentum: null
     sagittal: true
     start_from: forward_1.0
   file: chained_1.0.npz
@@ -675,6 +685,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: 30.0
+    max_angular_momentum: null
     sagittal: true
     start_from: forward_1.5
   file: chained_1.5.npz
@@ -740,6 +751,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: 30.0
+    max_angular_momentum: null
     sagittal: true
     start_from: forward_1.5
   file: chained_2.0.npz
@@ -805,6 +817,7 @@ entries:
     horizon: 2.0
     dt: 0.05
     max_tilt_deg: 30.0
+    max_angular_momentum: null
     sagittal: true
     start_from: chained_2.0
   file: chained_1.5_after_2.0.npz

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cdm_planner.jumps import LIBRARY
+from cdm_planner.jumps import LIBRARY, JumpSpec
 from cdm_planner.kinodynamic import GRAVITY, PlannerConfig
 from cdm_planner.library import INDEX_FILE, LibraryError, TrajectoryLibrary, source_library_dir
 from cdm_planner.verification import verify
@@ -92,6 +92,30 @@ def test_the_tilt_bound_holds(library, kuavo, name):
         # active where it was needed (measured 30.0°); the chained 0.5, 1.0 and 1.5 m/s jumps
         # stay below it (10.7°, 17.4°, 25.0°)
         assert tilt >= tr.spec.max_tilt_deg - 0.5
+
+
+@pytest.mark.parametrize("name", [s.name for s in LIBRARY if s.max_angular_momentum is not None])
+def test_the_angular_momentum_bound_holds(library, kuavo, name):
+    """:attr:`JumpSpec.max_angular_momentum` on Pinocchio's centroidal momentum of the planned
+    (q, q̇), not the NLP's h: the bound holds at every knot and is active in the launch, where
+    the unbounded in_place_0.26 rose to 2.77 N·m·s of pitch momentum."""
+    import pinocchio as pin
+
+    tr = library.trajectory(name)
+    data = kuavo.create_pin_data()
+    h = np.array(
+        [pin.computeCentroidalMomentum(kuavo.pin_model, data, q, v).angular for q, v in zip(tr.q, tr.v, strict=True)]
+    )
+    bound = tr.spec.max_angular_momentum
+    assert np.abs(h).max() <= bound + 1e-6  # to IPOPT's bound relaxation
+    launch = slice(0, tr.spec.takeoff_knot + 1)
+    assert np.abs(h[launch]).max() >= bound - 1e-3
+
+
+def test_a_jump_spec_refuses_a_bad_momentum_bound():
+    for bad in (0.0, -1.0, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="max_angular_momentum"):
+            JumpSpec("x", max_angular_momentum=bad)
 
 
 @pytest.mark.parametrize("name", [s.name for s in LIBRARY if s.sagittal])
