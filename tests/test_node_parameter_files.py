@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from kuavo_description.typed_config import flatten
+from kuavo_description.typed_config import dotted, flatten
 from kuavo_sim_bridge.config import SimConfig
 from kuavo_sim_bridge.estimator import EstimatorConfig
 from momentum_ik.config import CmikConfig, LandingGains, WbcConfig
@@ -27,21 +27,10 @@ NODES = [  # (package, node, config, parameter prefix), as each node calls decla
 ]
 
 
-def flat_parameters(tree: dict, prefix: str = "") -> dict:
-    """Nested YAML mappings → ROS parameter names (``{"cmik": {"k_R": 1}}`` → ``cmik.k_R``)."""
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(flat_parameters(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 @pytest.mark.parametrize(("package", "node", "config", "prefix"), NODES, ids=lambda v: getattr(v, "__name__", v))
 def test_parameter_file_restates_the_defaults(package, node, config, prefix):
     tree = yaml.safe_load((SRC / package / "config" / f"{node}.yaml").read_text())[node]["ros__parameters"]
-    given = flat_parameters(tree)
+    given = dotted(tree)  # nested YAML mappings → ROS parameter names
     defaults = {prefix + name: value for name, value in flatten(config()).items()}
     if prefix:  # every parameter under the config's prefix is one of its fields
         assert {k for k in given if k.startswith(prefix)} <= set(defaults), sorted(set(given) - set(defaults))
