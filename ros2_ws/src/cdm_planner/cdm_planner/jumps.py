@@ -30,9 +30,9 @@ class JumpSpec:
         max_angular_momentum: bound on each component of the centroidal angular momentum at
             every knot [N·m·s] (None: unbounded). Without it the higher in-place plans swing
             the torso and legs through the launch, the pitch momentum rising to 2–3 N·m·s and
-            reversing to 0 in the last launch interval, which the robot does not follow on
-            MuJoCo's soft floor (``in_place_0.26``: the feet creep back and lift their heels
-            in the last 6 ms).
+            reversing to 0 in the last launch interval, which the robot does not follow (its
+            feet creep back in the launch, and at 0.26 m its hips saturate in the last 4 ms:
+            docs/closed_loop.md).
         sagittal: keep the motion in the sagittal plane: the base on y = 0 without roll or
             yaw, the legs mirror images (equal joint angles: the right hip's yaw and roll axes
             are mirrored).
