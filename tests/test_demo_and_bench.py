@@ -168,8 +168,7 @@ def test_the_sim_overrides_reach_the_simulator_and_typos_or_the_scenarios_own_fi
 
     kuavo = load_kuavo()
     sim = make_sim(kuavo, 500.0, 1000.0, 3, True, overrides={"sole_contact_timeconst": 0.005})
-    sole = next(iter(sim._foot_geoms["l_sole"]))
-    assert sim.model.geom_solref[sole, 0] == 0.005
+    assert list(sim.model.pair_solref[sim.sole_pairs, 0]) == [0.005] * 4
     assert sim.config.seed == 3 and sim.config.noise.enabled
     with pytest.raises(ConfigError, match="sole_contact_timeconts"):
         make_sim(kuavo, 500.0, 1000.0, 0, False, overrides={"sole_contact_timeconts": 0.005})

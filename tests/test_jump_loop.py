@@ -419,3 +419,44 @@ def test_review_ends_a_chained_landing_at_the_next_takeoff_and_its_cycle_at_the_
     assert first.distance == pytest.approx(s.p_W_com[k_end - 1, 0] - s.p_W_com[k_start, 0], abs=1e-12)
     unchained = detect_jumps(dataclasses.replace(s, chained_launches=None))[0]
     assert not unchained.landed  # the tick before the next takeoff has one foot up
+
+
+def _launch_creep(monkeypatch, sim_overrides: dict) -> tuple[float, float]:
+    """The 0.2 m in-place jump (noise off): the soles' tangential contact speed [m/s], MuJoCo's
+    friction rows' ``efc_vel``, mean and largest over the launch's last 30 ms with both feet down."""
+    from kuavo_sim_bridge.simulation import KuavoSim
+
+    speed = {}
+    step = KuavoSim.step
+
+    def logged(self, tau):
+        out = step(self, tau)
+        d, soles = self.data, set().union(*self._foot_geoms.values())
+        contacts = [d.contact[i] for i in range(d.ncon)]
+        tangential = [
+            np.linalg.norm(d.efc_vel[c.efc_address + 1 : c.efc_address + 3]) for c in contacts if c.geom2 in soles
+        ]
+        speed[round(d.time, 6)] = max(tangential, default=np.nan)
+        return out
+
+    monkeypatch.setattr(KuavoSim, "step", logged)
+    trace = run_jumps(JumpScenario(jumps=("in_place_0.2",), rest=0.1, sim_overrides=sim_overrides))
+    monkeypatch.undo()
+    takeoff = trace.jumps[0].takeoff
+    window = (trace.t > takeoff - 0.03) & (trace.t < takeoff) & trace.contact.all(axis=1)
+    assert window.sum() >= 10
+    v = np.array([speed[round(t, 6)] for t in trace.t[window]])
+    return float(v.mean()), float(v.max())
+
+
+def test_the_soles_creep_in_the_launch_unless_their_friction_is_stiff(monkeypatch):
+    """MuJoCo holds a contact's friction rows at J·qacc = −b·v (b = 2 / (d_max · timeconst)),
+    without the contact point's velocity-product acceleration J̇q̇, so a sole creeps at about
+    J̇q̇ / b while the legs extend fast: in this launch J̇q̇ is ≈ 14 m/s² along the floor. On the
+    default 0.02 s (MuJoCo's, the one the loop is tuned on) measured 0.13 m/s mean and 0.20 m/s
+    at most; with the pairs' friction at 0.002 s (``sole_friction_timeconst``) 0.016 and
+    0.026 m/s (docs/closed_loop.md)."""
+    soft_mean, _ = _launch_creep(monkeypatch, {})
+    stiff_mean, stiff_max = _launch_creep(monkeypatch, {"sole_friction_timeconst": 0.002})
+    assert stiff_mean < 0.025 and stiff_max < 0.04, (stiff_mean, stiff_max)
+    assert soft_mean > 0.08 and soft_mean > 4 * stiff_mean, (soft_mean, stiff_mean)

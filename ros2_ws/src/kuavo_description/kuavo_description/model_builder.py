@@ -348,8 +348,45 @@ def build_mjcf(params: KuavoParameters = KUAVO) -> str:
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def build_scene() -> str:
-    """``scene.xml``: the robot on a floor with light and sky (Menagerie layout).
+SOLE_CONTACT_SOLREF = (0.02, 1.0)
+"""The soles' normal contact ``solref`` in ``scene.xml`` (MuJoCo's default; the sim sets its own)."""
+SOLE_FRICTION_SOLREF = (0.02, 1.0)
+"""The soles' friction ``solreffriction`` in ``scene.xml`` (the sim sets its own)."""
+
+
+def _sole_contact_pairs(params: KuavoParameters) -> str:
+    """``<contact>``: each heel and toe sphere against the floor as an explicit pair, with its own
+    friction ``solref``; the feet's automatic contacts with the world are excluded.
+
+    MuJoCo holds a contact's tangential rows at ``J·qacc = −b·v`` (b = 2 / (d_max · timeconst)),
+    without the velocity-product acceleration ``J̇·q̇`` of the contact point, so a sole point
+    whose joints move fast creeps at about ``J̇q̇ / b`` while its friction force is far inside
+    the cone. In the launch of a 0.2 m jump J̇q̇ is 14 m/s² along the floor: on MuJoCo's 0.02 s
+    the four points slide back together at 0.08–0.20 m/s, whatever the friction coefficient,
+    ``impratio`` or solimp; with the friction at 0.002 s at 0.01–0.03 m/s (docs/closed_loop.md).
+    Only a pair has a friction-only ``solreffriction``, so the friction can be made stiff
+    without the normal compliance. The file holds MuJoCo's 0.02 s for both; the simulator sets
+    its ``SimConfig`` values (``sole_contact_timeconst``, ``sole_friction_timeconst``).
+    """
+    mu = params.foot.friction
+    friction = _v([mu, mu, 0.005, 0.0001, 0.0001])
+    lines = ["  <contact>"]
+    for side in SIDES:
+        for point in ("heel", "toe"):
+            lines.append(
+                f'    <pair name="{side}_{point}_floor" geom1="floor" geom2="{side}_{point}_collision" condim="3" '
+                f'friction="{friction}" solref="{_v(SOLE_CONTACT_SOLREF)}" '
+                f'solreffriction="{_v(SOLE_FRICTION_SOLREF)}" solimp="{_v(params.foot.contact_solimp)}"/>'
+            )
+    for side in SIDES:
+        lines.append(f'    <exclude body1="world" body2="{leg_links(params, side)[-1].link_name}"/>')
+    lines.append("  </contact>")
+    return "\n".join(lines)
+
+
+def build_scene(params: KuavoParameters = KUAVO) -> str:
+    """``scene.xml``: the robot on a floor with light and sky (Menagerie layout), the soles'
+    contacts as explicit pairs (``_sole_contact_pairs``).
 
     Friction on an elliptic cone with ``impratio`` 10 (MuJoCo's advice for legged contacts):
     on the default pyramid with impratio 1 the friction forces are as soft as the normal ones,
@@ -380,6 +417,8 @@ def build_scene() -> str:
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="1" conaffinity="1"/>
   </worldbody>
+
+{_sole_contact_pairs(params)}
 </mujoco>
 """
 
@@ -389,7 +428,7 @@ def generated_files(params: KuavoParameters = KUAVO) -> dict[str, str]:
     return {
         "urdf/kuavo.urdf": build_urdf(params),
         "mjcf/kuavo.xml": build_mjcf(params),
-        "mjcf/scene.xml": build_scene(),
+        "mjcf/scene.xml": build_scene(params),
     }
 
 

@@ -22,4 +22,13 @@
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="1" conaffinity="1"/>
   </worldbody>
+
+  <contact>
+    <pair name="l_heel_floor" geom1="floor" geom2="l_heel_collision" condim="3" friction="0.8 0.8 0.005 0.0001 0.0001" solref="0.02 1.0" solreffriction="0.02 1.0" solimp="0.5 0.95 0.001"/>
+    <pair name="l_toe_floor" geom1="floor" geom2="l_toe_collision" condim="3" friction="0.8 0.8 0.005 0.0001 0.0001" solref="0.02 1.0" solreffriction="0.02 1.0" solimp="0.5 0.95 0.001"/>
+    <pair name="r_heel_floor" geom1="floor" geom2="r_heel_collision" condim="3" friction="0.8 0.8 0.005 0.0001 0.0001" solref="0.02 1.0" solreffriction="0.02 1.0" solimp="0.5 0.95 0.001"/>
+    <pair name="r_toe_floor" geom1="floor" geom2="r_toe_collision" condim="3" friction="0.8 0.8 0.005 0.0001 0.0001" solref="0.02 1.0" solreffriction="0.02 1.0" solimp="0.5 0.95 0.001"/>
+    <exclude body1="world" body2="l_ankle_pitch_link"/>
+    <exclude body1="world" body2="r_ankle_pitch_link"/>
+  </contact>
 </mujoco>

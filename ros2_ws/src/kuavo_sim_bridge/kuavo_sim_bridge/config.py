@@ -64,6 +64,13 @@ class SimConfig:
             soles is [s]. The default is MuJoCo's 0.02 s, on which the controllers were tuned:
             the soles sink up to 16 mm at a touchdown. 0.005 s is a firmer floor (docs/closed_loop.md
             measures the jumps on both). At least two physics steps (MuJoCo's stability bound).
+        sole_friction_timeconst: time constant of the same contacts' friction, their pair's
+            ``solreffriction`` [s]. MuJoCo's friction rows hold the contact point's acceleration
+            without its velocity-product term J̇q̇ at −b·v, b = 2 / (d_max · timeconst), so a
+            sole creeps at about J̇q̇ / b while its joints move fast: 0.08–0.20 m/s in a 0.2 m
+            launch on the default 0.02 s (MuJoCo's, which the loop is tuned on), 0.01–0.03 m/s
+            at 0.002 s, where Case 3 lands straighter but the continuous Case 2 does not
+            (docs/closed_loop.md). At least two physics steps.
     """
 
     physics_rate_hz: float = 1000.0
@@ -80,6 +87,7 @@ class SimConfig:
     contact_force_threshold: float = 20.0
     forward_before_sensing: bool = True
     sole_contact_timeconst: float = 0.02
+    sole_friction_timeconst: float = 0.02
 
     def __post_init__(self) -> None:
         if self.physics_rate_hz not in (1000.0, 2000.0):
@@ -89,11 +97,12 @@ class SimConfig:
             raise ConfigError(
                 f"control_rate_hz ({self.control_rate_hz}) must divide physics_rate_hz ({self.physics_rate_hz})"
             )
-        if not math.isfinite(self.sole_contact_timeconst) or self.sole_contact_timeconst < 2.0 / self.physics_rate_hz:
-            raise ConfigError(
-                f"sole_contact_timeconst must be at least two physics steps ({2.0 / self.physics_rate_hz} s), "
-                f"got {self.sole_contact_timeconst}"
-            )
+        for name in ("sole_contact_timeconst", "sole_friction_timeconst"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 2.0 / self.physics_rate_hz:
+                raise ConfigError(
+                    f"{name} must be at least two physics steps ({2.0 / self.physics_rate_hz} s), got {value}"
+                )
         if self.fallback not in ("damping", "zero"):
             raise ConfigError(f"fallback must be 'damping' or 'zero', got {self.fallback!r}")
 

@@ -121,9 +121,13 @@ class KuavoSim:
             "l_sole": {int(g) for g, n in zip(k.contact_geom_ids, k.contact_frames, strict=True) if n.startswith("l_")},
             "r_sole": {int(g) for g, n in zip(k.contact_geom_ids, k.contact_frames, strict=True) if n.startswith("r_")},
         }
-        for geoms in self._foot_geoms.values():
-            for g in geoms:
-                self.model.geom_solref[g, 0] = self.config.sole_contact_timeconst
+        soles = set().union(*self._foot_geoms.values())
+        # the soles' contacts with the floor are the scene's explicit pairs (their own friction solref)
+        self.sole_pairs = [i for i in range(self.model.npair) if int(self.model.pair_geom2[i]) in soles]
+        if {int(self.model.pair_geom2[i]) for i in self.sole_pairs} != soles:
+            raise ValueError(f"{self.kuavo.mjcf_path}: each sole sphere needs its contact pair with the floor")
+        self.model.pair_solref[self.sole_pairs, 0] = self.config.sole_contact_timeconst
+        self.model.pair_solreffriction[self.sole_pairs, 0] = self.config.sole_friction_timeconst
         self._sole_sites = {n: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n) for n in self._foot_geoms}
         self._gyro_adr = self.model.sensor("imu_gyro").adr[0]
         self._acc_adr = self.model.sensor("imu_acc").adr[0]

@@ -144,12 +144,20 @@ def _sole_penetration(sim) -> float:
 def test_the_soles_contact_time_constant_is_the_models_by_default_and_sets_how_far_they_sink():
     default = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
     model = mujoco.MjModel.from_xml_path(str(default.kuavo.mjcf_path))
-    np.testing.assert_array_equal(default.model.geom_solref, model.geom_solref)  # the MJCF's, untouched
+    for field in ("geom_solref", "pair_solref", "pair_solreffriction"):  # the MJCF's, untouched
+        np.testing.assert_array_equal(getattr(default.model, field), getattr(model, field), err_msg=field)
+    np.testing.assert_array_equal(model.pair_solref[default.sole_pairs], [[0.02, 1.0]] * 4)
+    np.testing.assert_array_equal(model.pair_solreffriction[default.sole_pairs], [[0.02, 1.0]] * 4)
     firm = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False), sole_contact_timeconst=0.005))
-    soles = [g for geoms in firm._foot_geoms.values() for g in geoms]
-    np.testing.assert_array_equal(firm.model.geom_solref[soles], [[0.005, 1.0]] * 4)
-    others = np.setdiff1d(np.arange(firm.model.ngeom), soles)
-    np.testing.assert_array_equal(firm.model.geom_solref[others], model.geom_solref[others])
+    soles = {g for geoms in firm._foot_geoms.values() for g in geoms}
+    assert {int(firm.model.pair_geom2[i]) for i in firm.sole_pairs} == soles
+    assert {int(firm.model.pair_geom1[i]) for i in firm.sole_pairs} == {firm.model.geom("floor").id}
+    np.testing.assert_array_equal(firm.model.pair_solref[firm.sole_pairs], [[0.005, 1.0]] * 4)
+    np.testing.assert_array_equal(firm.model.pair_solreffriction, model.pair_solreffriction)
+    np.testing.assert_array_equal(firm.model.geom_solref, model.geom_solref)
+    grippy = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False), sole_friction_timeconst=0.002))
+    np.testing.assert_array_equal(grippy.model.pair_solreffriction[grippy.sole_pairs], [[0.002, 1.0]] * 4)
+    np.testing.assert_array_equal(grippy.model.pair_solref, model.pair_solref)
     for sim in (default, firm):
         hold(sim, 1000)
     # Standing on the same weight: 1.1 mm deep with 0.02 s, 0.5 mm with 0.005 s (solimp's 1 mm
@@ -198,6 +206,8 @@ def test_two_kilohertz_physics():
         ({"noise": {"gyro": "loud"}}, "number"),
         ({"sole_contact_timeconst": 0.001}, "two physics steps"),
         ({"sole_contact_timeconst": float("nan")}, "sole_contact_timeconst"),
+        ({"sole_friction_timeconst": 0.0015}, "sole_friction_timeconst must be at least two physics steps"),
+        ({"sole_friction_timeconst": float("inf")}, "sole_friction_timeconst"),
     ],
 )
 def test_config_errors(raw, reason):

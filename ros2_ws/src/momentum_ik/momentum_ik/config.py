@@ -150,6 +150,13 @@ class LandingGains:
             closes a loop through the WBC's foot tracking: the torso pitched ±5° at 12 Hz in
             flight without noise and the hip yaws swung ±0.3 rad with it. Case 3, seeds 0–3:
             12/12 jumps land with "planned", 6/12 with "measured" (both with k_R_flight 0).
+        retraction_time: T [s] of the swing feet's ground-speed matching (0: off, the paper's
+            Eq. 22 alone). Not in the paper: Eq. (22) holds the leg vector, so a foot flies with
+            the CoM and meets the floor at its horizontal speed (0.9–1.1 m/s in the 1.0 m/s
+            jumps). With Δt to the foot's planned touchdown, its horizontal target is shifted
+            ahead by ṙ^est T (1 − e^(−Δt/T)) and its rate by −ṙ^est e^(−Δt/T): the foot swings
+            ahead in flight and arrives at Eq. (22)'s target standing still over the ground
+            (past the planned touchdown the shift is ṙ^est Δt: the foot waits where it was due).
     """
 
     kp_xi: float = 0.1
@@ -160,8 +167,11 @@ class LandingGains:
     max_length_correction: float = 0.05
     leg_vector: str = "touchdown"
     foot_rate: str = "planned"
+    retraction_time: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.retraction_time) and self.retraction_time >= 0.0):
+            raise ConfigError(f"retraction_time must be finite and >= 0 [s], got {self.retraction_time}")
         if self.leg_vector not in ("touchdown", "current"):
             raise ConfigError(f"leg_vector must be 'touchdown' or 'current', got {self.leg_vector!r}")
         if self.foot_rate not in ("planned", "measured"):

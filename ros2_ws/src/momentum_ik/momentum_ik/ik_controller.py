@@ -30,7 +30,7 @@ from kuavo_description.model import KuavoModel
 from momentum_ik.cmik import CentroidalTarget, InstantaneousCmik, SimplifiedCmik
 from momentum_ik.config import CmikConfig, LandingGains
 from momentum_ik.kinematics import FEET, WholeBodyKinematics
-from momentum_ik.landing import LandingController
+from momentum_ik.landing import LandingController, ground_speed_matching
 from momentum_ik.plan_sampling import MpcPlan
 
 
@@ -242,6 +242,10 @@ class CentroidalIkController:
             swing = ~stance
             contacts[swing] = landing.p_W_contacts[swing] + offset
             contact_rates[swing] = landing.v_W_contacts[swing]
+            T = self.landing.gains.retraction_time
+            if T > 0.0:  # not in the paper: the feet meet the floor standing still over it
+                dt = np.where(swing, plan.touchdown_times(t) - t, np.nan)
+                contacts, contact_rates = ground_speed_matching(contacts, contact_rates, H[:3] / m.mass, dt, T)
         target = CentroidalTarget(
             p_W_com=s.p_W_com,
             v_W_com=s.v_W_com,

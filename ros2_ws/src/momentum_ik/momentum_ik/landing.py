@@ -109,3 +109,26 @@ class LandingController:
             length = np.clip(length, nominal - g.max_length_correction, nominal + g.max_length_correction)
         rho_des = r_est + length * direction
         return LandingTargets(p_W_contacts=rho_des, v_W_contacts=rd_est - xid_mpc)
+
+
+def ground_speed_matching(
+    p_W_contacts: np.ndarray, v_W_contacts: np.ndarray, v_W_com: np.ndarray, time_to_touchdown: np.ndarray, T: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Swing-foot targets (4, 3) shifted so each foot meets the floor with no horizontal speed
+    (:class:`~momentum_ik.config.LandingGains` ``retraction_time`` T > 0 [s]).
+
+    With Δt the time to the point's planned touchdown (NaN: none planned, left as is), the
+    horizontal target moves ahead by ṙ T (1 − e^(−Δt/T)) and its rate by −ṙ e^(−Δt/T); past
+    the touchdown (Δt ≤ 0) by ṙ Δt and −ṙ. For a target that flies with the CoM (rate ṙ) the
+    foot's rate falls to 0 at Δt = 0, and the shift is continuous with its time derivative.
+    """
+    p, v = np.array(p_W_contacts, dtype=float), np.array(v_W_contacts, dtype=float)
+    dt = np.asarray(time_to_touchdown, dtype=float)
+    planned = np.isfinite(dt)
+    dt = np.where(planned, dt, 0.0)
+    decay = np.exp(-np.maximum(dt, 0.0) / T)
+    shift = np.where(dt > 0.0, T * (1.0 - decay), dt)
+    v_xy = np.asarray(v_W_com, dtype=float)[:2]
+    p[planned, :2] += shift[planned, None] * v_xy
+    v[planned, :2] -= decay[planned, None] * v_xy
+    return p, v

@@ -127,3 +127,13 @@ class MpcPlan:
             k = i + int(ahead[0]) if ahead.size else self.t.size - 1
             xi[point] = self.r[k] - self.rho[k, point]
         return xi
+
+    def touchdown_times(self, t: float) -> np.ndarray:
+        """Time [s] (4,) of each contact point's next stance knot after t; NaN if none."""
+        i = min(max(int(np.searchsorted(self.t, float(t), side="right")) - 1, 0), self.t.size - 1)
+        out = np.full(4, np.nan)
+        for point in range(4):
+            ahead = np.flatnonzero(self.stance[i:, point])
+            if ahead.size:
+                out[point] = self.t[i + int(ahead[0])]
+        return out

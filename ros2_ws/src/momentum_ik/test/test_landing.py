@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from momentum_ik.config import LandingGains
-from momentum_ik.landing import LandingController, leg_direction
+from momentum_ik.landing import LandingController, ground_speed_matching, leg_direction
 
 ZERO3, ZERO43 = np.zeros(3), np.zeros((4, 3))
 
@@ -98,3 +98,41 @@ def test_bad_inputs_are_rejected():
         law.targets(r, ZERO3, np.zeros((2, 3)), ZERO43, r, ZERO3, points([0, 0, 0.4]), ZERO43)
     with pytest.raises(ValueError, match="shorter"):
         law.targets(r, ZERO3, points(r), ZERO43, r, ZERO3, points([0, 0, 0.4]), ZERO43)
+
+
+def test_ground_speed_matching_lands_the_feet_still_and_its_rate_is_the_shifts_derivative():
+    """A flight at ṙ = (1.2, −0.3, z) m/s with Eq. (22)'s feet flying along (target rate ṙ):
+    the shifted target's rate matches its finite difference, reaches zero horizontally at the
+    planned touchdown and the target stops there; vertical rates and unplanned points are left."""
+    T, t_td = 0.05, 0.3
+    rd = np.array([1.2, -0.3, -0.8])
+    base = np.array([[0.1, 0.1, 0.0], [0.2, 0.1, 0.0], [0.1, -0.1, 0.0], [0.2, -0.1, 0.0]])
+
+    def target(t):
+        p = base + t * rd  # Eq. (22) with a constant leg vector: the feet fly with the CoM
+        v = np.tile(rd, (4, 1))
+        dt = np.array([t_td - t] * 3 + [np.nan])  # the last point has no touchdown planned
+        return ground_speed_matching(p, v, rd, dt, T)
+
+    for t in (0.0, 0.15, 0.28, 0.2999, 0.31):
+        _, v = target(t)
+        h = 1e-6
+        fd = (target(t + h)[0] - target(t - h)[0]) / (2 * h)
+        np.testing.assert_allclose(v, fd, atol=1e-5, err_msg=f"t={t}")
+    p_td, v_td = target(t_td)
+    np.testing.assert_allclose(v_td[:3, :2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(p_td[:3], base[:3] + t_td * rd)  # where Eq. (22) puts them at touchdown
+    np.testing.assert_allclose(target(t_td + 0.02)[0][:3, :2], p_td[:3, :2])  # late: the feet wait there
+    np.testing.assert_allclose(v_td[:, 2], rd[2])
+    np.testing.assert_allclose(target(0.1)[0][3], base[3] + 0.1 * rd)
+    p0, _ = target(0.0)  # in early flight the feet are ahead by ≈ ṙ T
+    np.testing.assert_allclose(p0[:3, :2] - base[:3, :2], np.tile(rd[:2] * T * (1 - np.exp(-t_td / T)), (3, 1)))
+
+
+@pytest.mark.parametrize("bad", [-0.01, float("nan"), float("inf")])
+def test_a_bad_retraction_time_is_refused(bad):
+    from kuavo_description.typed_config import ConfigError
+
+    with pytest.raises(ConfigError, match="retraction_time"):
+        LandingGains(retraction_time=bad)
+    assert LandingGains().retraction_time == 0.0  # off by default: the paper's Eq. (22) alone
