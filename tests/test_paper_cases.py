@@ -79,6 +79,21 @@ def test_case3_at_26_cm_all_land_on_a_firmer_floor():
     _assert_three_in_place_jumps_land("case3_26cm_firm", rise=0.22, drift=0.06, tilt=25.0)
 
 
+def test_case3_on_soles_that_do_not_creep_lands_straighter():
+    """``scenarios/case3_stiff_friction.yaml``: Case 3 with the soles' friction at 0.002 s
+    (``SimConfig.sole_friction_timeconst``; MuJoCo's 0.02 s lets them creep back at 0.08–0.20 m/s
+    in the launch, tests/test_jump_loop.py). Measured, seeds 0–7: 24 of 24 land, 8 of 8 standing
+    still, peak tilt from takeoff 4.9–7.1° (on the default floor 6.4–13.0°, seeds 0–11), CoM rise
+    0.189–0.194 m (0.178–0.193), each jump −0.012 to −0.021 m (−0.021 to −0.040); the launch's
+    lean, 11.9–12.2°, is the default floor's."""
+    trace = run_jumps(load_scenario("case3_stiff_friction").scenario)
+    assert len(trace.jumps) == 3 and not trace.fallen and standing_still(trace)
+    for jump in trace.jumps:
+        assert jump.landed and jump.peak_tilt < 8.0, jump.peak_tilt
+        assert jump.com_apex - jump.com_height_before > 0.185
+        assert abs(jump.distance) < 0.03
+
+
 def _assert_three_in_place_jumps_land(scenario: str, rise: float, drift: float, tilt: float) -> None:
     """All three land, each rising (CoM and feet) more than ``rise`` [m] and drifting less than
     ``drift`` [m]; the largest tilt, the launches' lean included, below ``tilt`` [deg]; standing still."""

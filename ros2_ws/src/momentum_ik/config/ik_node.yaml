@@ -22,3 +22,4 @@ ik_node:
       kd_theta: 0.2
       leg_vector: touchdown  # xi^mpc: the MPC's leg vector at the planned touchdown (or: current)
       foot_rate: planned     # the rho-dot in xi-dot^est: the MPC's (or: measured)
+      retraction_time: 0.0   # [s] swing feet's ground-speed matching before touchdown (0: off, Eq. 22 alone)
