@@ -26,4 +26,4 @@ sim_node:
     contact_force_threshold: 20.0  # [N]
     forward_before_sensing: true  # IMU and contacts at the encoders' state, not 1 physics step before (SimConfig)
     sole_contact_timeconst: 0.02  # [s] MuJoCo solref time constant of the soles' ground contact (softness)
-    sole_friction_timeconst: 0.02  # [s] the same contacts' friction (solreffriction); 0.002: the soles do not creep
+    sole_friction_timeconst: 0.0  # [s] the same contacts' friction (solreffriction; 0: the normal one's); 0.002: no creep

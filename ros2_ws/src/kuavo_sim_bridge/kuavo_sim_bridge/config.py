@@ -65,12 +65,13 @@ class SimConfig:
             the soles sink up to 16 mm at a touchdown. 0.005 s is a firmer floor (docs/closed_loop.md
             measures the jumps on both). At least two physics steps (MuJoCo's stability bound).
         sole_friction_timeconst: time constant of the same contacts' friction, their pair's
-            ``solreffriction`` [s]. MuJoCo's friction rows hold the contact point's acceleration
+            ``solreffriction`` [s]; 0, the default, is ``sole_contact_timeconst`` (as MuJoCo's
+            own contacts have it). MuJoCo's friction rows hold the contact point's acceleration
             without its velocity-product term J̇q̇ at −b·v, b = 2 / (d_max · timeconst), so a
             sole creeps at about J̇q̇ / b while its joints move fast: 0.08–0.20 m/s in a 0.2 m
-            launch on the default 0.02 s (MuJoCo's, which the loop is tuned on), 0.01–0.03 m/s
-            at 0.002 s, where Case 3 lands straighter but the continuous Case 2 does not
-            (docs/closed_loop.md). At least two physics steps.
+            launch at 0.02 s (the default floor, which the loop is tuned on), 0.01–0.03 m/s at
+            0.002 s, where Case 3 lands straighter but the continuous Case 2 does not
+            (docs/closed_loop.md). Else at least two physics steps.
     """
 
     physics_rate_hz: float = 1000.0
@@ -87,7 +88,7 @@ class SimConfig:
     contact_force_threshold: float = 20.0
     forward_before_sensing: bool = True
     sole_contact_timeconst: float = 0.02
-    sole_friction_timeconst: float = 0.02
+    sole_friction_timeconst: float = 0.0
 
     def __post_init__(self) -> None:
         if self.physics_rate_hz not in (1000.0, 2000.0):
@@ -99,12 +100,19 @@ class SimConfig:
             )
         for name in ("sole_contact_timeconst", "sole_friction_timeconst"):
             value = getattr(self, name)
+            if name == "sole_friction_timeconst" and value == 0.0:
+                continue  # the normal contact's
             if not math.isfinite(value) or value < 2.0 / self.physics_rate_hz:
                 raise ConfigError(
                     f"{name} must be at least two physics steps ({2.0 / self.physics_rate_hz} s), got {value}"
                 )
         if self.fallback not in ("damping", "zero"):
             raise ConfigError(f"fallback must be 'damping' or 'zero', got {self.fallback!r}")
+
+    @property
+    def sole_friction_solref_timeconst(self) -> float:
+        """The soles' friction time constant in use [s] (``sole_friction_timeconst`` or, at 0, the normal one)."""
+        return self.sole_friction_timeconst or self.sole_contact_timeconst
 
     @property
     def steps_per_control(self) -> int:

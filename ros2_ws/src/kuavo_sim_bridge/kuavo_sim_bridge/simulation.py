@@ -127,7 +127,7 @@ class KuavoSim:
         if {int(self.model.pair_geom2[i]) for i in self.sole_pairs} != soles:
             raise ValueError(f"{self.kuavo.mjcf_path}: each sole sphere needs its contact pair with the floor")
         self.model.pair_solref[self.sole_pairs, 0] = self.config.sole_contact_timeconst
-        self.model.pair_solreffriction[self.sole_pairs, 0] = self.config.sole_friction_timeconst
+        self.model.pair_solreffriction[self.sole_pairs, 0] = self.config.sole_friction_solref_timeconst
         self._sole_sites = {n: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, n) for n in self._foot_geoms}
         self._gyro_adr = self.model.sensor("imu_gyro").adr[0]
         self._acc_adr = self.model.sensor("imu_acc").adr[0]

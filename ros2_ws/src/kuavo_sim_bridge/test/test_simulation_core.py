@@ -153,11 +153,15 @@ def test_the_soles_contact_time_constant_is_the_models_by_default_and_sets_how_f
     assert {int(firm.model.pair_geom2[i]) for i in firm.sole_pairs} == soles
     assert {int(firm.model.pair_geom1[i]) for i in firm.sole_pairs} == {firm.model.geom("floor").id}
     np.testing.assert_array_equal(firm.model.pair_solref[firm.sole_pairs], [[0.005, 1.0]] * 4)
-    np.testing.assert_array_equal(firm.model.pair_solreffriction, model.pair_solreffriction)
+    # the friction follows the normal contact unless set, as with MuJoCo's own contacts
+    np.testing.assert_array_equal(firm.model.pair_solreffriction[firm.sole_pairs], [[0.005, 1.0]] * 4)
     np.testing.assert_array_equal(firm.model.geom_solref, model.geom_solref)
     grippy = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False), sole_friction_timeconst=0.002))
     np.testing.assert_array_equal(grippy.model.pair_solreffriction[grippy.sole_pairs], [[0.002, 1.0]] * 4)
     np.testing.assert_array_equal(grippy.model.pair_solref, model.pair_solref)
+    both = KuavoSim(SimConfig(sole_contact_timeconst=0.005, sole_friction_timeconst=0.003))
+    np.testing.assert_array_equal(both.model.pair_solref[both.sole_pairs, 0], [0.005] * 4)
+    np.testing.assert_array_equal(both.model.pair_solreffriction[both.sole_pairs, 0], [0.003] * 4)
     for sim in (default, firm):
         hold(sim, 1000)
     # Standing on the same weight: 1.1 mm deep with 0.02 s, 0.5 mm with 0.005 s (solimp's 1 mm
@@ -208,6 +212,7 @@ def test_two_kilohertz_physics():
         ({"sole_contact_timeconst": float("nan")}, "sole_contact_timeconst"),
         ({"sole_friction_timeconst": 0.0015}, "sole_friction_timeconst must be at least two physics steps"),
         ({"sole_friction_timeconst": float("inf")}, "sole_friction_timeconst"),
+        ({"sole_friction_timeconst": -0.01}, "sole_friction_timeconst"),
     ],
 )
 def test_config_errors(raw, reason):
