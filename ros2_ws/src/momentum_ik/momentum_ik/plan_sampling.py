@@ -114,26 +114,27 @@ class MpcPlan:
             f_W_contacts=None if self.f is None else self.f[i].copy(),
         )
 
+    def _next_stance_knots(self, t: float) -> list[int | None]:
+        """Per contact point, the index of its next stance knot from the interval holding t (None if none)."""
+        i = min(max(int(np.searchsorted(self.t, float(t), side="right")) - 1, 0), self.t.size - 1)
+        knots: list[int | None] = []
+        for point in range(4):
+            ahead = np.flatnonzero(self.stance[i:, point])
+            knots.append(i + int(ahead[0]) if ahead.size else None)
+        return knots
+
     def touchdown_legs(self, t: float) -> np.ndarray:
         """ξ = r − ρ (4, 3) of each contact point at its next stance knot after t (the last knot if none).
 
         The MPC plans the swing feet from where they were measured toward its landing; its
         leg vector at touchdown is the landing posture Eq. (22) steers the feet to.
         """
-        i = min(max(int(np.searchsorted(self.t, float(t), side="right")) - 1, 0), self.t.size - 1)
         xi = np.empty((4, 3))
-        for point in range(4):
-            ahead = np.flatnonzero(self.stance[i:, point])
-            k = i + int(ahead[0]) if ahead.size else self.t.size - 1
+        for point, k in enumerate(self._next_stance_knots(t)):
+            k = self.t.size - 1 if k is None else k
             xi[point] = self.r[k] - self.rho[k, point]
         return xi
 
     def touchdown_times(self, t: float) -> np.ndarray:
         """Time [s] (4,) of each contact point's next stance knot after t; NaN if none."""
-        i = min(max(int(np.searchsorted(self.t, float(t), side="right")) - 1, 0), self.t.size - 1)
-        out = np.full(4, np.nan)
-        for point in range(4):
-            ahead = np.flatnonzero(self.stance[i:, point])
-            if ahead.size:
-                out[point] = self.t[i + int(ahead[0])]
-        return out
+        return np.array([np.nan if k is None else self.t[k] for k in self._next_stance_knots(t)])
