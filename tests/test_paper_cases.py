@@ -182,6 +182,35 @@ def test_case2_ten_forward_jumps_land(case2):
     assert len(case2.jumps) == 10 and all(j.landed for j in case2.jumps) and not case2.fallen
 
 
+def takeoff_pitch_momentum(trace, jump) -> float:
+    """The ground-truth angular momentum about the CoM, y, at the jump's takeoff tick [N·m·s]."""
+    return float(trace.k_W[np.searchsorted(trace.t, jump.takeoff), 1])
+
+
+def test_case2_with_held_stance_feet_leaves_with_the_plans_pitch_momentum(case2):
+    """``scenarios/case2_held_stance.yaml``: Case 2 with ``CmikConfig.stance_feet`` "held", the
+    IK's stance points kept at their knot until the plan's last stance interval ends. The
+    forward launches then carry the plan's pitch momentum, which the default (the IK lifting
+    the feet toward the first flight knot 10 ms early) does not: each 1.0 and 1.5 m/s takeoff
+    within 30 % of its plan's, where the default leaves at least one 40 % short. Measured
+    (seed 0), the takeoff's share of the plan's: held 0.79 / 0.76 / 0.78 at 1.0 m/s and
+    0.87 / 0.85 at 1.5; planned 0.80 / 0.43 / 0.69 and 0.64 / 0.58. Held, all ten jumps land
+    for seeds 0 and 2 (2.0 m/s at 25–26°), and the ninth falls for seeds 1 and 3."""
+    from cdm_planner.library import TrajectoryLibrary
+
+    library = TrajectoryLibrary.load()
+    held = run_jumps(load_scenario("case2_held_stance").scenario)
+    assert len(held.jumps) >= 9
+    shares = {}
+    for label, trace in (("held", held), ("planned", case2)):
+        shares[label] = []
+        for jump in trace.jumps[3:8]:  # 3 × 1.0 m/s, 2 × 1.5 m/s
+            plan = library.trajectory(jump.name)
+            shares[label].append(takeoff_pitch_momentum(trace, jump) / plan.h[plan.spec.takeoff_knot, 1])
+    assert all(j.landed for j in held.jumps[:8]) and min(shares["held"]) > 0.7, shares
+    assert min(shares["planned"]) < 0.6, shares
+
+
 @pytest.fixture(scope="module")
 def case2_continuous():
     return run_jumps(load_scenario("case2_continuous").scenario)

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from cdm_mpc.fast_solver import FastMpc
 from cdm_mpc.inertia_model import InertiaModelConfig
@@ -101,6 +102,7 @@ class JumpScenario:
 class JumpTrace:
     t: np.ndarray  # (n,)
     p_W_com: np.ndarray  # ground truth (n, 3)
+    k_W: np.ndarray  # ground truth: the angular momentum about the CoM, world axes (n, 3) [N·m·s]
     tilt_deg: np.ndarray  # (n,)
     phase: np.ndarray  # index into PHASES (n,)
     contact: np.ndarray  # measured foot contact (n, 2)
@@ -222,7 +224,8 @@ def run_jumps(
     jump_mpc = JumpMpc(mpc)
     jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task, s.ik_follows_measured)
 
-    rec = {k: [] for k in ("t", "com", "tilt", "phase", "contact", "sole", "tau", *STAGES)}
+    rec = {k: [] for k in ("t", "com", "k", "tilt", "phase", "contact", "sole", "tau", *STAGES)}
+    truth_data = kuavo.pin_model.createData()
     mpc_times, failures, fallen = [], 0, None
     plan: MpcPlan | None = None
     n_ticks = round((t_next if s.duration is None else s.duration) / dt)
@@ -272,6 +275,9 @@ def run_jumps(
         truth = frame.truth
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
+        d = sim.data
+        q_true, v_true = kuavo.pin_q_from_mj(d.qpos), kuavo.pin_v_from_mj(d.qpos, d.qvel)
+        rec["k"].append(pin.computeCentroidalMomentum(kuavo.pin_model, truth_data, q_true, v_true).angular.copy())
         rec["tilt"].append(tilt_deg(truth.quat_WB_xyzw))
         rec["phase"].append(PHASES.index(phase))
         rec["contact"].append(contact)
@@ -324,6 +330,7 @@ def run_jumps(
     return JumpTrace(
         t=t_arr,
         p_W_com=com,
+        k_W=np.array(rec["k"]),
         tilt_deg=tilt,
         phase=np.array(rec["phase"]),
         contact=contact,

@@ -15,6 +15,7 @@ ik_node:
       k_R_flight: 1.0      # the same in flight, where the angular momentum is conserved
       k_R_landing: 3.0     # the same in the landing phase (Table II: 1; see CmikConfig)
       follow_time_constant: 0.1  # [s] its time constant
+      stance_feet: planned # stance points in the plan's last stance interval: planned (interpolated) or held (at the knot)
     landing:
       kp_xi: 0.1           # Table II
       kd_xi: 0.03

@@ -103,6 +103,20 @@ class CmikConfig:
             fall; 0.2 and 0.3 land; 0.5, 1.0 and 3.0 fall.
         instantaneous_iterations: Gauss–Newton iterations of Eq. (18) per control tick.
         instantaneous_tolerance: stop Eq. (18) when the constraint residual is below [m].
+        stance_feet: the targets of the points in stance over the plan's interval at the tick
+            (:meth:`~momentum_ik.plan_sampling.MpcPlan.sample`): "planned", the MPC's ρ
+            interpolated to the next knot, or "held", the interval's first knot at rate 0. They
+            differ in the last stance interval only, where the MPC's Δρ already moves a lifting
+            foot toward the first flight knot (at up to the 3 m/s step bound): with "planned"
+            the IK lifts the feet 10 ms before takeoff while the WBC's QP holds them in contact,
+            and the WBC's joint PD on that reference (26 rad/s of hip-pitch rate error in the
+            1.0 m/s relaunch) pulls the heels off the floor: MuJoCo's forward force fell to
+            54 N against the QP's 204 N, and the relaunch left with −0.64 N·m·s of pitch
+            momentum against the plan's −1.39 (−1.10 with "held"). "held" lands all ten jumps
+            of the stepped Case 2 for seeds 0 and 2 (2.0 m/s at 25–26°; with "planned" the ninth
+            falls for seeds 0–2), but the continuous Case 2's 2.0 → 2.0 relaunch, on a plan made
+            for a 1.5 m/s touchdown, then falls for every seed of 0–4, so "planned" is the
+            default until that relaunch has a plan (docs/closed_loop.md).
     """
 
     k_rho: float = 10.0
@@ -122,6 +136,11 @@ class CmikConfig:
     singular_damping: float = 0.3
     instantaneous_iterations: int = 3
     instantaneous_tolerance: float = 1e-9
+    stance_feet: str = "planned"
+
+    def __post_init__(self) -> None:
+        if self.stance_feet not in ("planned", "held"):
+            raise ConfigError(f"stance_feet must be 'planned' or 'held', got {self.stance_feet!r}")
 
 
 @dataclass(frozen=True)

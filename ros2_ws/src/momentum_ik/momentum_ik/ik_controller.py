@@ -203,7 +203,7 @@ class CentroidalIkController:
     def _plan_target(
         self, plan: MpcPlan, t: float, v: np.ndarray, stance_override: np.ndarray | None
     ) -> tuple[CentroidalTarget, np.ndarray, np.ndarray | None]:
-        s = plan.sample(t)
+        s = plan.sample(t, hold_stance=self.ik.config.stance_feet == "held")
         contacts, contact_rates = s.p_W_contacts.copy(), s.v_W_contacts.copy()
         stance = s.stance.copy() if stance_override is None else np.asarray(stance_override, dtype=bool).copy()
         for h, toe in FEET:  # a foot is in stance if either of its points is

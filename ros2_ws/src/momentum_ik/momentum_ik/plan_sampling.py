@@ -87,13 +87,18 @@ class MpcPlan:
             f=channels["f"].reshape(-1, 4, 3) if optional else None,
         )
 
-    def sample(self, t: float, rate_span: int = 1) -> PlanSample:
+    def sample(self, t: float, rate_span: int = 1, hold_stance: bool = False) -> PlanSample:
         """Linear interpolation at t (held at the ends).
 
         ρ̇ is the mean over ``rate_span`` knots from the interval holding t: the MPC's first
         Δρ moves a foot from where it was measured toward its reference at up to the step
         bound (3 m/s), and the landing law's derivative terms amplified that one-knot rate
         into a 1 rad swing of the landing direction.
+
+        ``hold_stance``: the points in stance over the interval stay at its first knot, rate 0.
+        The interval's force acts there, but the MPC's Δρ of a foot that lifts at the next knot
+        is free, so interpolated they would rise before the interval ends
+        (:attr:`~momentum_ik.config.CmikConfig.stance_feet`).
         """
         t = min(max(float(t), float(self.t[0])), float(self.t[-1]))  # scalar min/max: np.clip costs ~10 µs
         i = min(max(int(np.searchsorted(self.t, t, side="right")) - 1, 0), self.t.size - 2)
@@ -104,13 +109,18 @@ class MpcPlan:
         def lerp(x: np.ndarray) -> np.ndarray:
             return (1.0 - a) * x[i] + a * x[i + 1]
 
+        stance = self.stance[i].copy()
+        p_W_contacts = lerp(self.rho)
+        v_W_contacts = (self.rho[j] - self.rho[i]) / (self.t[j] - self.t[i])
+        if hold_stance:
+            p_W_contacts[stance], v_W_contacts[stance] = self.rho[i][stance], 0.0
         return PlanSample(
             p_W_com=lerp(self.r),
             v_W_com=lerp(self.rd),
             h=lerp(self.h),
-            p_W_contacts=lerp(self.rho),
-            v_W_contacts=(self.rho[j] - self.rho[i]) / (self.t[j] - self.t[i]),
-            stance=self.stance[i].copy(),
+            p_W_contacts=p_W_contacts,
+            v_W_contacts=v_W_contacts,
+            stance=stance,
             f_W_contacts=None if self.f is None else self.f[i].copy(),
         )
 

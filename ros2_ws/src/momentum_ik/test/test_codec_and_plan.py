@@ -127,6 +127,41 @@ def test_plan_sampling_interpolates_and_differences(kuavo):
         MpcPlan.from_channels(bad, {"kind": "mpc_plan", "t_start": "0"})
 
 
+def test_held_stance_points_stay_at_their_knot_until_the_interval_ends(kuavo):
+    """The MPC moves a lifting foot's ρ over the last stance interval (its Δρ is free from the
+    last stance knot to the first flight knot), but the interval's force acts at the stance
+    knot's point. ``hold_stance`` (CmikConfig.stance_feet = "held") keeps a stance point there
+    at rate 0 until the interval ends; the default interpolates, and lifts the IK's feet 10 ms
+    before takeoff (here 3 m/s, the MPC's step bound)."""
+    channels = plan_channels(kuavo, lift_left_after=5)
+    channels["rho"][5:, [2, 5]] += 0.03  # the first flight knot already 3 cm up
+    plan = MpcPlan.from_channels(channels, {"kind": "mpc_plan", "t_start": "2.0"})
+    rho = channels["rho"].reshape(-1, 4, 3)
+    for t in (2.040, 2.045, 2.0499):  # the last stance interval [2.04, 2.05)
+        held, planned = plan.sample(t, hold_stance=True), plan.sample(t)
+        np.testing.assert_array_equal(held.stance, [True] * 4)
+        np.testing.assert_array_equal(held.p_W_contacts, rho[4])
+        np.testing.assert_array_equal(held.v_W_contacts, np.zeros((4, 3)))
+        np.testing.assert_allclose(planned.v_W_contacts[:2], [[0.0, 0.0, 3.0]] * 2, atol=1e-9)
+        np.testing.assert_allclose(planned.p_W_contacts[:2, 2], rho[4, :2, 2] + 3.0 * (t - 2.04), atol=1e-12)
+        np.testing.assert_array_equal(planned.p_W_contacts[2:], held.p_W_contacts[2:])  # the right foot stays
+    # The first flight interval: the lifted points interpolate and move, held or not.
+    held, planned = plan.sample(2.055, hold_stance=True), plan.sample(2.055)
+    np.testing.assert_array_equal(held.stance, [False, False, True, True])
+    np.testing.assert_allclose(held.p_W_contacts[:2], 0.5 * (rho[5, :2] + rho[6, :2]))
+    np.testing.assert_allclose(held.v_W_contacts[0], [0.0, 0.0, 0.02 / 5 / 0.01], atol=1e-12)
+    np.testing.assert_array_equal(held.p_W_contacts, planned.p_W_contacts)
+
+
+def test_the_stance_feet_option_is_checked():
+    from kuavo_description.typed_config import ConfigError
+    from momentum_ik.config import CmikConfig
+
+    assert CmikConfig().stance_feet == "planned"
+    with pytest.raises(ConfigError, match="stance_feet"):
+        CmikConfig(stance_feet="hold")
+
+
 def test_controller_holds_without_a_plan_and_lifts_a_swing_foot_with_the_landing_law(kuavo):
     controller = CentroidalIkController(kuavo)
     q, v = kuavo.q_nominal.copy(), np.zeros(16)
