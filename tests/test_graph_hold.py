@@ -232,8 +232,11 @@ def test_a_scenarios_overrides_become_the_nodes_parameters_and_bad_ones_are_erro
     s = JumpGraphScenario(
         sim_overrides={"sole_contact_timeconst": 0.005, "fall_tilt_deg": 50},
         estimator_overrides={"velocity_gate": True},
+        cmik_overrides={"stance_feet": "held", "k_rho": 12},
     )
     nodes = {n.name: n.overrides for n in jump_graph_nodes(s, Path("/nonexistent"))}
+    assert nodes["ik_node"]["cmik.stance_feet"] == "held" and nodes["ik_node"]["cmik.k_rho"] == 12.0
+    assert isinstance(nodes["ik_node"]["cmik.k_rho"], float) and nodes["ik_node"]["supervised"] is True
     assert nodes["sim_node"]["sole_contact_timeconst"] == 0.005
     # an integer for a double field: ROS would refuse to declare the parameter from it
     assert nodes["sim_node"]["fall_tilt_deg"] == 50.0 and isinstance(nodes["sim_node"]["fall_tilt_deg"], float)
@@ -255,6 +258,9 @@ def test_a_scenarios_overrides_become_the_nodes_parameters_and_bad_ones_are_erro
         for cls in (JumpGraphScenario, HoldScenario):
             with pytest.raises(ConfigError, match=message):
                 cls(**kwargs)
+    for cmik, message in (({"stance_feets": "held"}, "unknown key"), ({"stance_feet": "hold"}, "stance_feet")):
+        with pytest.raises(ConfigError, match=message):
+            JumpGraphScenario(cmik_overrides=cmik)
 
 
 def test_the_overrides_reach_the_running_nodes(tmp_path):
@@ -287,6 +293,8 @@ def test_kuavo_graph_rejects_a_bad_override_before_starting_anything(capsys):
         (["--set-sim", "sole_contact_timeconstant=0.005"], "unknown key"),
         (["--jumps", "0", "--set-estimator", "velocity_gate=maybe"], "true/false"),
         (["--set-sim", "sole_contact_timeconst"], "expected FIELD=VALUE"),
+        (["--jumps", "0", "--set-ik", "stance_feet=hold"], "stance_feet"),
+        (["--set-ik", "stance_feet=held"], "--set-ik needs a jumping graph"),
     ):
         with pytest.raises(SystemExit) as e:
             graph_main(argv)

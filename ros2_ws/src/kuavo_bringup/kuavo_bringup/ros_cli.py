@@ -122,6 +122,14 @@ def graph_main(argv: list[str]) -> int:
         metavar="FIELD=VALUE",
         help="an EstimatorConfig field for estimator_node (e.g. velocity_gate=true); repeatable",
     )
+    parser.add_argument(
+        "--set-ik",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="a CmikConfig field for ik_node's cmik.* parameters (e.g. stance_feet=held), as a scenario's "
+        "cmik_overrides; repeatable",
+    )
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
@@ -140,6 +148,7 @@ def graph_main(argv: list[str]) -> int:
             "estimator_overrides": _assignments(args.set_estimator),
         }
         if args.jumps is not None:
+            overrides["cmik_overrides"] = _assignments(args.set_ik)
             scenario = JumpGraphScenario(
                 velocities=tuple(args.jumps),
                 apex_rise=args.apex_rise,
@@ -153,6 +162,8 @@ def graph_main(argv: list[str]) -> int:
                 **overrides,
             )
         else:
+            if args.set_ik:
+                raise ValueError("--set-ik needs a jumping graph (--jumps): the hold graph's IK has no plan")
             scenario = HoldScenario(
                 duration=args.duration,
                 mode=args.mode,

@@ -89,6 +89,18 @@ def override_params(s) -> tuple[dict, dict]:
     )
 
 
+def ik_override_params(cmik_overrides: dict) -> dict:
+    """ik_node's ``cmik.*`` parameters for ``cmik_overrides`` (CmikConfig fields).
+
+    Raises:
+        ConfigError: an unknown field or a value CmikConfig rejects.
+    """
+    from momentum_ik.config import CmikConfig
+
+    cmik = flatten(from_dict(CmikConfig, cmik_overrides, "cmik_overrides: "))
+    return {f"cmik.{k}": cmik[k] for k in dotted(cmik_overrides)}
+
+
 @dataclass(frozen=True)
 class ScenarioResult:
     out_dir: Path
@@ -382,6 +394,8 @@ class JumpGraphScenario:
         sim_overrides: other fields of the sim node's SimConfig (e.g. ``sole_contact_timeconst``),
             as :attr:`kuavo_bringup.jump_loop.JumpScenario.sim_overrides` in-process.
         estimator_overrides: fields of the estimator node's EstimatorConfig (e.g. ``velocity_gate``).
+        cmik_overrides: fields of ik_node's CmikConfig (its ``cmik.*`` parameters, e.g.
+            ``stance_feet``), as :attr:`kuavo_bringup.jump_loop.JumpScenario.cmik_overrides`.
 
     Raises:
         ConfigError: an override the in-process loop would reject (unknown field, wrong type,
@@ -404,9 +418,11 @@ class JumpGraphScenario:
     disturbance: DisturbanceSpec | None = None
     sim_overrides: dict = field(default_factory=dict)
     estimator_overrides: dict = field(default_factory=dict)
+    cmik_overrides: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         override_params(self)
+        ik_override_params(self.cmik_overrides)
 
     @property
     def duration(self) -> float:
@@ -491,7 +507,13 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
             "ik_node",
             "momentum_ik",
             "ik_node",
-            overrides={"supervised": True, "plan_delay": 0.0, "control_period": control_period, "plan_wait": 30.0},
+            overrides={
+                "supervised": True,
+                "plan_delay": 0.0,
+                "control_period": control_period,
+                "plan_wait": 30.0,
+                **ik_override_params(s.cmik_overrides),
+            },
         ),
         NodeSpec("wbc_node", "momentum_ik", "wbc_node", overrides={"lockstep": True, "reference_wait": 30.0}),
         NodeSpec("recorder_node", "kuavo_sim_bridge", "recorder_node", overrides={"output": str(out / "bag")}),

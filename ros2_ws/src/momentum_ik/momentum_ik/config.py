@@ -107,16 +107,17 @@ class CmikConfig:
             (:meth:`~momentum_ik.plan_sampling.MpcPlan.sample`): "planned", the MPC's ρ
             interpolated to the next knot, or "held", the interval's first knot at rate 0. They
             differ in the last stance interval only, where the MPC's Δρ already moves a lifting
-            foot toward the first flight knot (at up to the 3 m/s step bound): with "planned"
-            the IK lifts the feet 10 ms before takeoff while the WBC's QP holds them in contact,
-            and the WBC's joint PD on that reference (26 rad/s of hip-pitch rate error in the
-            1.0 m/s relaunch) pulls the heels off the floor: MuJoCo's forward force fell to
-            54 N against the QP's 204 N, and the relaunch left with −0.64 N·m·s of pitch
-            momentum against the plan's −1.39 (−1.10 with "held"). "held" lands all ten jumps
-            of the stepped Case 2 for seeds 0 and 2 (2.0 m/s at 25–26°; with "planned" the ninth
-            falls for seeds 0–2), but the continuous Case 2's 2.0 → 2.0 relaunch, on a plan made
-            for a 1.5 m/s touchdown, then falls for every seed of 0–4, so "planned" is the
-            default until that relaunch has a plan (docs/closed_loop.md).
+            foot toward the first flight knot (up to the 3 m/s step bound): "planned" lifts the
+            IK's feet 10 ms before takeoff while the WBC's QP holds them in contact, and the
+            WBC's joint PD on that reference pulls the heels off the floor (on 0.002 s soles: a
+            26 rad/s hip-pitch rate error, 27 N·m of PD torque, MuJoCo's forward force 44 N
+            against the QP's 253 N). Continuous Case 2, seed 0, the second 1.0 m/s relaunch:
+            −0.90 N·m·s of pitch momentum at takeoff with "planned", −1.10 with "held", the
+            plan's −1.39. Stepped Case 2 (``scenarios/case2_held_stance.yaml``): "held" lands
+            all ten jumps for seeds 0 and 2 ("planned": the ninth, at 2.0 m/s, falls for seeds
+            0–2); but the continuous Case 2 then falls in its 2.0 m/s relaunches (seeds 0–2; a
+            plan made for a 1.5 m/s touchdown relaunches the 2.0 m/s one), so "planned" stays
+            the default until those relaunches have plans (docs/closed_loop.md).
     """
 
     k_rho: float = 10.0
