@@ -194,8 +194,9 @@ def test_case2_with_held_stance_feet_leaves_with_the_plans_pitch_momentum(case2)
     the feet toward the first flight knot 10 ms early) does not: each 1.0 and 1.5 m/s takeoff
     within 30 % of its plan's, where the default leaves at least one 40 % short. Measured
     (seed 0), the takeoff's share of the plan's: held 0.79 / 0.76 / 0.78 at 1.0 m/s and
-    0.87 / 0.85 at 1.5; planned 0.80 / 0.43 / 0.69 and 0.64 / 0.58. Held, all ten jumps land
-    for seeds 0 and 2 (2.0 m/s at 25–26°), and the ninth falls for seeds 1 and 3."""
+    0.87 / 0.85 at 1.5; planned 0.80 / 0.43 / 0.69 and 0.64 / 0.58. Seeds 0–7: held, the
+    first 2.0 m/s jump lands for 5 of 8 and all ten for seeds 0 and 2; planned, the first
+    2.0 m/s jump for 1 of 8."""
     from cdm_planner.library import TrajectoryLibrary
 
     library = TrajectoryLibrary.load()

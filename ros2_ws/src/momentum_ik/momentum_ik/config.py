@@ -113,11 +113,12 @@ class CmikConfig:
             26 rad/s hip-pitch rate error, 27 N·m of PD torque, MuJoCo's forward force 44 N
             against the QP's 253 N). Continuous Case 2, seed 0, the second 1.0 m/s relaunch:
             −0.90 N·m·s of pitch momentum at takeoff with "planned", −1.10 with "held", the
-            plan's −1.39. Stepped Case 2 (``scenarios/case2_held_stance.yaml``): "held" lands
-            all ten jumps for seeds 0 and 2 ("planned": the ninth, at 2.0 m/s, falls for seeds
-            0–2); but the continuous Case 2 then falls in its 2.0 m/s relaunches (seeds 0–2; a
-            plan made for a 1.5 m/s touchdown relaunches the 2.0 m/s one), so "planned" stays
-            the default until those relaunches have plans (docs/closed_loop.md).
+            plan's −1.39. Stepped Case 2 (``scenarios/case2_held_stance.yaml``), seeds 0–7:
+            "held" lands the ninth jump, the first at 2.0 m/s, for 5 of 8 and all ten for 2
+            ("planned": the ninth for 1, all ten for none); but the continuous Case 2 then
+            falls in its 2.0 m/s relaunches (seeds 0–2; a plan made for a 1.5 m/s touchdown
+            relaunches the 2.0 m/s one), so "planned" stays the default until those relaunches
+            have plans (docs/closed_loop.md).
     """
 
     k_rho: float = 10.0
