@@ -174,8 +174,8 @@ def test_case2_lands_the_jumps_at_0_5_1_0_and_1_5_m_per_s(case2):
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "Case 2: the first 2.0 m/s jump leaves short of its plan (the launch's last 10 ms at the "
-        "hips' torque and speed limits) and falls (README)"
+        "Case 2: the first 2.0 m/s jump leaves short of its plan (the launch's last 10 ms) and "
+        "falls; with the IK's stance feet held (case2_held_stance) it lands for 5 of seeds 0-7 (README)"
     ),
 )
 def test_case2_ten_forward_jumps_land(case2):
