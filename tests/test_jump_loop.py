@@ -460,3 +460,26 @@ def test_the_soles_creep_in_the_launch_unless_their_friction_is_stiff(monkeypatc
     stiff_mean, stiff_max = _launch_creep(monkeypatch, {"sole_friction_timeconst": 0.002})
     assert stiff_mean < 0.025 and stiff_max < 0.04, (stiff_mean, stiff_max)
     assert soft_mean > 0.08 and soft_mean > 4 * stiff_mean, (soft_mean, stiff_mean)
+
+
+def test_the_traces_angular_momentum_is_pinocchios_centroidal_momentum():
+    """``JumpTrace.k_W`` comes from MuJoCo's ``subtree_angmom`` of the floating base; Pinocchio's
+    ``computeCentroidalMomentum`` on the same state (random joints and velocities) is the oracle."""
+    import mujoco
+    import pinocchio as pin
+
+    from kuavo_bringup.jump_loop import angular_momentum_W
+    from kuavo_sim_bridge.config import NoiseConfig, SimConfig
+    from kuavo_sim_bridge.simulation import KuavoSim
+
+    sim = KuavoSim(SimConfig(noise=NoiseConfig(enabled=False)))
+    kuavo, d, rng = sim.kuavo, sim.data, np.random.default_rng(3)
+    data = kuavo.pin_model.createData()
+    for _ in range(5):
+        d.qpos[7:] += rng.normal(scale=0.2, size=sim.model.nq - 7)
+        d.qvel[:] = rng.normal(scale=2.0, size=sim.model.nv)
+        mujoco.mj_forward(sim.model, d)
+        q, v = kuavo.pin_q_from_mj(d.qpos), kuavo.pin_v_from_mj(d.qpos, d.qvel)
+        expected = pin.computeCentroidalMomentum(kuavo.pin_model, data, q, v).angular
+        assert np.linalg.norm(expected) > 0.1
+        np.testing.assert_allclose(angular_momentum_W(sim), expected, atol=1e-9)

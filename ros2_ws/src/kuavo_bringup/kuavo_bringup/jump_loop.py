@@ -22,8 +22,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
-import pinocchio as pin
 
 from cdm_mpc.fast_solver import FastMpc
 from cdm_mpc.inertia_model import InertiaModelConfig
@@ -115,6 +115,14 @@ class JumpTrace:
     control_time: np.ndarray  # IK + WBC per tick [s]
     stage_time: dict[str, np.ndarray]  # wall time per tick [s] of each of STAGES
     wbc_failures: int
+
+
+def angular_momentum_W(sim) -> np.ndarray:
+    """The robot's true angular momentum about its CoM, world axes [N·m·s] (3,): MuJoCo's
+    ``subtree_angmom`` of the floating base (``mj_subtreeVel``, ~3 µs; Pinocchio's
+    ``computeCentroidalMomentum`` on the converted state costs ~35 µs a tick)."""
+    mujoco.mj_subtreeVel(sim.model, sim.data)
+    return sim.data.subtree_angmom[sim.kuavo.base_body_id].copy()
 
 
 def standing_still(trace: JumpTrace) -> bool:
@@ -225,7 +233,6 @@ def run_jumps(
     jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task, s.ik_follows_measured)
 
     rec = {k: [] for k in ("t", "com", "k", "tilt", "phase", "contact", "sole", "tau", *STAGES)}
-    truth_data = kuavo.pin_model.createData()
     mpc_times, failures, fallen = [], 0, None
     plan: MpcPlan | None = None
     n_ticks = round((t_next if s.duration is None else s.duration) / dt)
@@ -275,9 +282,7 @@ def run_jumps(
         truth = frame.truth
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
-        d = sim.data
-        q_true, v_true = kuavo.pin_q_from_mj(d.qpos), kuavo.pin_v_from_mj(d.qpos, d.qvel)
-        rec["k"].append(pin.computeCentroidalMomentum(kuavo.pin_model, truth_data, q_true, v_true).angular.copy())
+        rec["k"].append(angular_momentum_W(sim))
         rec["tilt"].append(tilt_deg(truth.quat_WB_xyzw))
         rec["phase"].append(PHASES.index(phase))
         rec["contact"].append(contact)
