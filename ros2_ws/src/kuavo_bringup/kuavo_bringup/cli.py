@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         print(
             "usage: python -m kuavo_bringup.cli "
-            "{demo,bench,review,compare,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
+            "{demo,run,bench,review,compare,calibrate,generate-model,plan-library,case1-sweep,graph,cmd} [ARGS...]",
             file=sys.stderr,
         )
         return 2
@@ -75,6 +75,10 @@ def main(argv: list[str] | None = None) -> int:
         from kuavo_bringup.case1 import main as case1_main
 
         return case1_main(rest)
+    if command == "run":
+        from kuavo_bringup.seed_runs import main as run_main
+
+        return run_main(rest)
     if command == "plan-library":
         from cdm_planner.library import main as library_main
 

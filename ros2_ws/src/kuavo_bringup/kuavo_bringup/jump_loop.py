@@ -35,7 +35,7 @@ from cdm_planner.library import TrajectoryLibrary
 from cdm_planner.online import place_in_world
 from cdm_planner.supervisor import PHASES, JumpRecord, JumpSupervisor
 from kuavo_bringup import outcome
-from kuavo_bringup.stand_loop import EstimatedState, make_sim
+from kuavo_bringup.stand_loop import EstimatedState, make_sim, sim_config
 from kuavo_description.model import KuavoModel, load_kuavo, tilt_deg
 from kuavo_description.typed_config import from_dict
 from kuavo_sim_bridge.estimator import EstimatorConfig
@@ -46,7 +46,16 @@ from momentum_ik.plan_sampling import MpcPlan
 from momentum_ik.reference_wire import through_the_wire
 from momentum_ik.wbc import WbcFailed, WholeBodyController
 
-__all__ = ["PHASES", "JumpRecord", "JumpScenario", "JumpSupervisor", "JumpTrace", "run_jumps", "standing_still"]
+__all__ = [
+    "PHASES",
+    "JumpRecord",
+    "JumpScenario",
+    "JumpSupervisor",
+    "JumpTrace",
+    "check_scenario",
+    "run_jumps",
+    "standing_still",
+]
 
 STAGES = ("mpc_state", "ik", "wbc", "sim", "estimator")
 """The per-tick stages :attr:`JumpTrace.stage_time` times: the MPC's state (the CCRBI and the
@@ -349,6 +358,26 @@ def run_jumps(
         stage_time={k: np.array(rec[k]) for k in STAGES},
         wbc_failures=failures,
     )
+
+
+def check_scenario(scenario: JumpScenario) -> None:
+    """Build every config of ``scenario`` as :func:`run_jumps` would, so that a bad value is an
+    error before a run starts (the library entries are checked when they are looked up).
+
+    Raises:
+        kuavo_description.typed_config.ConfigError: a bad field or value.
+    """
+    from kuavo_description.typed_config import ConfigError
+
+    s = scenario
+    if not s.jumps:
+        raise ConfigError("the scenario has no jumps")
+    InertiaModelConfig(model=s.inertia_model)
+    _config("CmikConfig", s.cmik_overrides)
+    _config("LandingGains", s.landing_overrides)
+    _config("WbcConfig", s.wbc_overrides)
+    from_dict(EstimatorConfig, s.estimator_overrides)
+    sim_config(s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.sim_overrides)
 
 
 def _config(name: str, overrides: dict):

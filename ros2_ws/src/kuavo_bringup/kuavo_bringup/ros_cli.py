@@ -24,7 +24,6 @@ from datetime import datetime
 from pathlib import Path
 
 import rclpy
-import yaml
 from geometry_msgs.msg import Twist, WrenchStamped
 from std_srvs.srv import SetBool, Trigger
 
@@ -36,7 +35,7 @@ from kuavo_bringup.ros_scenarios import (
     run_jump_graph,
 )
 from kuavo_description.ros_common import GraphNode
-from kuavo_description.typed_config import unflatten
+from kuavo_description.typed_config import parse_assignments
 
 
 def graph_main(argv: list[str]) -> int:
@@ -144,11 +143,11 @@ def graph_main(argv: list[str]) -> int:
         )
     try:  # a bad override is the command line's error (ConfigError is a ValueError)
         overrides = {
-            "sim_overrides": _assignments(args.set_sim),
-            "estimator_overrides": _assignments(args.set_estimator),
+            "sim_overrides": parse_assignments(args.set_sim),
+            "estimator_overrides": parse_assignments(args.set_estimator),
         }
         if args.jumps is not None:
-            overrides["cmik_overrides"] = _assignments(args.set_ik)
+            overrides["cmik_overrides"] = parse_assignments(args.set_ik)
             scenario = JumpGraphScenario(
                 velocities=tuple(args.jumps),
                 apex_rise=args.apex_rise,
@@ -181,17 +180,6 @@ def graph_main(argv: list[str]) -> int:
     else:
         result = run_hold_scenario(scenario, out, log=sys.stdout, quiet=False)
     return _report(result, out)
-
-
-def _assignments(items: list[str]) -> dict:
-    """``["a=1", "b.c=true"]`` -> ``{"a": 1, "b": {"c": True}}``, each value read as YAML."""
-    flat = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ValueError(f"expected FIELD=VALUE, got {item!r}")
-        flat[key.strip()] = yaml.safe_load(value)
-    return unflatten(flat)
 
 
 def _report(result, out: Path) -> int:

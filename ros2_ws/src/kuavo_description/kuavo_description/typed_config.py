@@ -88,3 +88,22 @@ def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
             node = node.setdefault(p, {})
         node[leaf] = value
     return out
+
+
+def parse_assignments(items: list[str]) -> dict[str, Any]:
+    """Command-line overrides: ``["a=1", "b.c=true"]`` -> ``{"a": 1, "b": {"c": True}}``, each
+    value read as YAML.
+
+    Raises:
+        ConfigError: an item is not ``FIELD=VALUE`` or its value is not YAML.
+    """
+    flat = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"expected FIELD=VALUE, got {item!r}")
+        try:
+            flat[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{key.strip()}: {value!r} is not a YAML value ({exc})") from None
+    return unflatten(flat)
