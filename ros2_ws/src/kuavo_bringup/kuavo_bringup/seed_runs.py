@@ -54,7 +54,7 @@ class JumpOutcome:
 @dataclasses.dataclass(frozen=True)
 class SeedResult:
     seed: int
-    jumps: tuple[JumpOutcome, ...]  # every jump of the scenario; those never started: not landed, NaN
+    jumps: tuple[JumpOutcome, ...]  # every jump of the scenario; one never started: not landed, NaN values
     fallen: bool
     standing_still: bool
     sim_time: float  # [s]
@@ -124,7 +124,7 @@ def run_seed(scenario: JumpScenario, seed: int, library_dir: str | None = None) 
         plan_momentum = float(plan.h[plan.spec.takeoff_knot, 1])
         if n >= len(trace.jumps):
             nan = math.nan
-            outcomes.append(JumpOutcome(name, False, False, nan, nan, 0.0, 0.0, nan, plan_momentum))
+            outcomes.append(JumpOutcome(name, False, False, nan, nan, nan, nan, nan, plan_momentum))
             continue
         record = trace.jumps[n]
         takeoff = np.nan
