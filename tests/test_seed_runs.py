@@ -97,15 +97,16 @@ def _kuavo_run(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def test_the_command_refuses_bad_input_with_the_reason():
-    for args, reason in (
+def test_the_command_refuses_bad_input_with_the_reason(tmp_path):
+    for args, reason in (  # each refused before a run folder exists: --out is never created
         (["case3", "--set-ik", "stance_feet=sometimes"], "stance_feet"),
         (["case3", "--jumps", "no_such_jump"], "no library entry no_such_jump"),
         (["no_such_scenario"], "no scenario"),
         (["case3", "--seeds", "4-2"], "empty seed range"),
         (["case3", "--set", "noise"], "expected FIELD=VALUE"),
     ):
-        out = _kuavo_run(*args)
+        out = _kuavo_run(*args, "--out", str(tmp_path))
+        assert not any(tmp_path.iterdir())
         assert out.returncode == 2 and reason in out.stderr, (args, out.stderr[-500:])
 
 

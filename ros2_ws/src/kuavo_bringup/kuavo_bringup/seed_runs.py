@@ -4,7 +4,9 @@ ROS-free. Each seed is one :func:`~kuavo_bringup.jump_loop.run_jumps` of the sce
 ``seed`` replaced, so the sensor noise differs and everything else is the scenario file's
 (and the command line's overrides). The seeds are independent runs, so they may run in
 worker processes; each run is deterministic, so the result of a seed does not depend on
-how many workers there are.
+how many workers there are. ``./kuavo run`` records each seed's bag
+(``runs/<stamp>-run-<scenario>/seed-<N>/bag``, for ``./kuavo review``) and the table and JSON
+beside them.
 
 Per jump it reports what the tests and docs/closed_loop.md measure: landed (the issue's
 definition, :mod:`kuavo_bringup.outcome`), no fall, the torso's peak tilt from takeoff,
@@ -110,13 +112,15 @@ def scenario_with(name: str, overrides: dict | None = None, parts: dict[str, dic
     return scenario
 
 
-def run_seed(scenario: JumpScenario, seed: int, library_dir: str | None = None) -> SeedResult:
-    """Run ``scenario`` with ``seed``; the library from ``library_dir`` (None: the installed one)."""
+def run_seed(scenario: JumpScenario, seed: int, library_dir: str | None = None, out: Path | None = None) -> SeedResult:
+    """Run ``scenario`` with ``seed``; the library from ``library_dir`` (None: the installed one).
+    ``out``: record the run's bag in ``out/seed-<seed>/bag`` (for ``./kuavo review``)."""
     from cdm_planner.library import TrajectoryLibrary
 
     library = TrajectoryLibrary.load(Path(library_dir)) if library_dir else TrajectoryLibrary.load()
     started = time.perf_counter()
-    trace = run_jumps(dataclasses.replace(scenario, seed=seed), library=library)
+    bag = None if out is None else Path(out) / f"seed-{seed}" / "bag"
+    trace = run_jumps(dataclasses.replace(scenario, seed=seed), library=library, bag=bag)
     wall = time.perf_counter() - started
     outcomes = []
     for n, name in enumerate(scenario.jumps):
@@ -154,19 +158,24 @@ def run_seed(scenario: JumpScenario, seed: int, library_dir: str | None = None) 
 
 
 def run_seeds(
-    scenario: JumpScenario, seeds: Sequence[int], library_dir: str | None = None, workers: int = 1, log=None
+    scenario: JumpScenario,
+    seeds: Sequence[int],
+    library_dir: str | None = None,
+    workers: int = 1,
+    log=None,
+    out: Path | None = None,
 ) -> list[SeedResult]:
     """:func:`run_seed` for each seed, in ``workers`` processes (1: in this one); in seed order.
-    ``log(result)`` is called as each finishes."""
+    ``log(result)`` is called as each finishes; ``out``: a bag per seed there (:func:`run_seed`)."""
     if workers <= 1 or len(seeds) <= 1:
         results = []
         for seed in seeds:
-            results.append(run_seed(scenario, seed, library_dir))
+            results.append(run_seed(scenario, seed, library_dir, out))
             if log is not None:
                 log(results[-1])
         return results
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_seed, scenario, seed, library_dir) for seed in seeds]
+        futures = [pool.submit(run_seed, scenario, seed, library_dir, out) for seed in seeds]
         results = []
         for future in futures:
             results.append(future.result())
@@ -300,7 +309,9 @@ def main(argv: list[str] | None = None) -> int:
                             help=f"added to the scenario's {field} (e.g. --set-ik stance_feet=held)"
                             if part == "ik" else f"added to the scenario's {field}")  # fmt: skip
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2: this machine's cores)")
-    parser.add_argument("--json", type=Path, default=None, help="write every seed's jumps to this file")
+    parser.add_argument("--json", type=Path, default=None, help="also write every seed's jumps to this file")
+    parser.add_argument("--out", type=Path, default=Path("runs"), help="runs/<stamp>-run-<scenario>/ goes here")
+    parser.add_argument("--no-record", action="store_true", help="no bags, no run folder (a quicker sweep)")
     args = parser.parse_args(argv)
     try:
         seeds = parse_seeds(args.seeds)
@@ -323,12 +334,29 @@ def main(argv: list[str] | None = None) -> int:
         + (f"; library {args.library}" if args.library else ""),
         flush=True,
     )
+    folder = None
+    if not args.no_record:
+        from datetime import datetime
+
+        folder = args.out / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-run-{Path(args.scenario).stem}"
+        folder.mkdir(parents=True, exist_ok=True)
     results = run_seeds(
-        scenario, seeds, args.library, args.workers, log=lambda r: print("[run] " + seed_line(r), flush=True)
+        scenario,
+        seeds,
+        args.library,
+        args.workers,
+        log=lambda r: print("[run] " + seed_line(r), flush=True),
+        out=folder,
     )
-    print(summary_table(results))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(to_json(args.scenario, scenario, results, args.library), indent=2) + "\n")
+    table = summary_table(results)
+    print(table)
+    record = json.dumps(to_json(args.scenario, scenario, results, args.library), indent=2) + "\n"
+    for path in [p for p in (args.json, folder and folder / "summary.json") if p is not None]:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(record)
+    if folder is not None:
+        (folder / "summary.md").write_text(table + "\n")
+        print(f"[run] bags, summary.json and summary.md in {folder} (plots: ./kuavo review {folder})")
+    elif args.json:
         print(f"[run] wrote {args.json}")
     return 0
