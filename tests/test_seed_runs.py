@@ -57,6 +57,7 @@ def test_overrides_add_to_the_scenario_files_own():
         ({"nosie": True}, {}, "unknown scenario field"),
         ({"noise": "yes"}, {}, "noise must be true/false"),
         ({"duration": "long"}, {}, "duration"),
+        ({"jumps": "in_place"}, {}, "jumps is a list"),
         ({"inertia_model": "lip"}, {}, "inertia model"),
         ({}, {"ik": {"stance_feet": "sometimes"}}, "stance_feet"),
         ({}, {"ik": {"no_such_gain": 1.0}}, "no_such_gain"),

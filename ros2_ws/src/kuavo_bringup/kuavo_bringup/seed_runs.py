@@ -99,8 +99,10 @@ def scenario_with(name: str, overrides: dict | None = None, parts: dict[str, dic
                 raise ConfigError(f"scenario.duration must be a number of seconds or null, got {value!r}")
             changes[key] = None if value is None else float(value)
             continue
-        checked = getattr(from_dict(JumpScenario, {key: value}, "scenario."), key)  # the field's type
         old = getattr(base, key)
+        if isinstance(old, tuple) and not isinstance(value, list | tuple):
+            raise ConfigError(f"scenario.{key} is a list (e.g. {key}=[{', '.join(map(str, old))}]), got {value!r}")
+        checked = getattr(from_dict(JumpScenario, {key: value}, "scenario."), key)  # the field's type
         changes[key] = {**old, **checked} if isinstance(old, dict) else checked
     for part, values in (parts or {}).items():
         if part not in OVERRIDE_FIELDS:
