@@ -7,8 +7,10 @@ import math
 import subprocess
 import sys
 
+import pinocchio as pin
 import pytest
 
+from cdm_planner.library import TrajectoryLibrary
 from kuavo_bringup.seed_runs import parse_seeds, run_seed, run_seeds, scenario_with, summary_table
 from kuavo_description.typed_config import ConfigError, parse_assignments
 
@@ -83,6 +85,15 @@ def test_seeds_in_worker_processes_give_the_runs_of_this_process():
     assert jump.name == "in_place" and jump.landed and jump.no_fall and alone.standing_still
     assert 0.08 < jump.com_rise < 0.11 and jump.peak_tilt_deg < 15.0  # the plan's CoM rise is 0.10 m
     assert math.isfinite(jump.takeoff_pitch_momentum) and abs(jump.plan_takeoff_pitch_momentum) < 0.1
+    # the plan's torso pitch at its takeoff and touchdown knots (Pinocchio's Z-Y-X pitch of the
+    # plan's quaternions); the robot's within 10° of them (measured 12-25, seeds 0 and 1:
+    # 0.2° at takeoff against the plan's 2.2°, 1.3-2.4° at touchdown against 2.0°)
+    plan = TrajectoryLibrary.load().trajectory("in_place")
+    for attr, knot in (("takeoff", plan.spec.takeoff_knot), ("touchdown", plan.spec.touchdown_knot)):
+        x, y, z, w = plan.q[knot, 3:7]
+        expected = math.degrees(pin.rpy.matrixToRpy(pin.Quaternion(w, x, y, z).matrix())[1])
+        assert getattr(jump, f"plan_{attr}_pitch_deg") == pytest.approx(expected, abs=1e-9)
+        assert abs(getattr(jump, f"{attr}_pitch_deg") - expected) < 10.0
     assert pooled[0].jumps != pooled[1].jumps  # the noise differs
     table = summary_table(pooled)
     assert "| 1 | in_place | 2/2 | 2/2 |" in table and "all 1 landed: 2 of 2 seeds (0, 1)" in table

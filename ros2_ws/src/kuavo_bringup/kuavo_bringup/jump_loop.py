@@ -36,7 +36,7 @@ from cdm_planner.online import place_in_world
 from cdm_planner.supervisor import PHASES, JumpRecord, JumpSupervisor
 from kuavo_bringup import outcome
 from kuavo_bringup.stand_loop import EstimatedState, make_sim, sim_config
-from kuavo_description.model import KuavoModel, load_kuavo, tilt_deg
+from kuavo_description.model import KuavoModel, load_kuavo, pitch_deg, tilt_deg
 from kuavo_description.typed_config import from_dict
 from kuavo_sim_bridge.estimator import EstimatorConfig
 from kuavo_sim_bridge.simulation import Disturbance
@@ -113,6 +113,7 @@ class JumpTrace:
     p_W_com: np.ndarray  # ground truth (n, 3)
     k_W: np.ndarray  # ground truth: the angular momentum about the CoM, world axes (n, 3) [N·m·s]
     tilt_deg: np.ndarray  # (n,)
+    pitch_deg: np.ndarray  # ground truth: the torso's Z-Y-X Euler pitch, + leaning toward +x (n,)
     phase: np.ndarray  # index into PHASES (n,)
     contact: np.ndarray  # measured foot contact (n, 2)
     sole_height: np.ndarray  # lowest contact point per foot (n, 2) [m]
@@ -241,7 +242,7 @@ def run_jumps(
     jump_mpc = JumpMpc(mpc)
     jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task, s.ik_follows_measured)
 
-    rec = {k: [] for k in ("t", "com", "k", "tilt", "phase", "contact", "sole", "tau", *STAGES)}
+    rec = {k: [] for k in ("t", "com", "k", "tilt", "pitch", "phase", "contact", "sole", "tau", *STAGES)}
     mpc_times, failures, fallen = [], 0, None
     plan: MpcPlan | None = None
     n_ticks = round((t_next if s.duration is None else s.duration) / dt)
@@ -293,6 +294,7 @@ def run_jumps(
         rec["com"].append(truth.p_W_com)
         rec["k"].append(angular_momentum_W(sim))
         rec["tilt"].append(tilt_deg(truth.quat_WB_xyzw))
+        rec["pitch"].append(pitch_deg(truth.quat_WB_xyzw))
         rec["phase"].append(PHASES.index(phase))
         rec["contact"].append(contact)
         heights = sim.data.site_xpos[kuavo.contact_site_ids][:, 2]
@@ -346,6 +348,7 @@ def run_jumps(
         p_W_com=com,
         k_W=np.array(rec["k"]),
         tilt_deg=tilt,
+        pitch_deg=np.array(rec["pitch"]),
         phase=np.array(rec["phase"]),
         contact=contact,
         sole_height=sole,

@@ -10,8 +10,9 @@ beside them.
 
 Per jump it reports what the tests and docs/closed_loop.md measure: landed (the issue's
 definition, :mod:`kuavo_bringup.outcome`), no fall, the torso's peak tilt from takeoff,
-the CoM's rise and distance, the foot clearance, and the pitch momentum about the CoM at
-takeoff (ground truth, ``JumpTrace.k_W``) beside the plan's.
+the CoM's rise and distance, the foot clearance, the pitch momentum about the CoM at
+takeoff (ground truth, ``JumpTrace.k_W``) and the torso's pitch at takeoff and touchdown
+(``JumpTrace.pitch_deg``), each beside the plan's.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import numpy as np
 
 from kuavo_bringup.jump_loop import JumpScenario, check_scenario, run_jumps, standing_still
 from kuavo_bringup.scenarios import load_scenario
+from kuavo_description.model import pitch_deg
 
 OVERRIDE_FIELDS = {
     "ik": "cmik_overrides",
@@ -40,7 +42,11 @@ OVERRIDE_FIELDS = {
 
 @dataclasses.dataclass(frozen=True)
 class JumpOutcome:
-    """One jump of one seed (heights and distances in m, tilt in degrees, momentum in N·m·s)."""
+    """One jump of one seed (heights and distances in m, angles in degrees, momentum in N·m·s).
+
+    Pitches are the torso's ground-truth Z-Y-X Euler pitch (+: leaning toward +x) at the
+    measured takeoff and touchdown, and the plan's at its takeoff and touchdown knots.
+    """
 
     name: str
     landed: bool
@@ -51,6 +57,10 @@ class JumpOutcome:
     distance: float  # CoM x over the jump's cycle
     takeoff_pitch_momentum: float  # ground truth, about the CoM; NaN: never took off
     plan_takeoff_pitch_momentum: float  # the plan's at its takeoff knot
+    takeoff_pitch_deg: float  # NaN: never took off
+    plan_takeoff_pitch_deg: float
+    touchdown_pitch_deg: float  # NaN: never touched down
+    plan_touchdown_pitch_deg: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,18 +134,28 @@ def run_seed(scenario: JumpScenario, seed: int, library_dir: str | None = None, 
     bag = None if out is None else Path(out) / f"seed-{seed}" / "bag"
     trace = run_jumps(dataclasses.replace(scenario, seed=seed), library=library, bag=bag)
     wall = time.perf_counter() - started
+
+    def at(t_event: float | None, series: np.ndarray) -> float:
+        """``series`` at the first tick at or after ``t_event`` (NaN: no such event)."""
+        if t_event is None:
+            return math.nan
+        return float(series[min(np.searchsorted(trace.t, t_event), len(trace.t) - 1)])
+
     outcomes = []
     for n, name in enumerate(scenario.jumps):
         plan = library.trajectory(name)
         plan_momentum = float(plan.h[plan.spec.takeoff_knot, 1])
+        plan_pitch = pitch_deg(plan.q[[plan.spec.takeoff_knot, plan.spec.touchdown_knot], 3:7])
         if n >= len(trace.jumps):
             nan = math.nan
-            outcomes.append(JumpOutcome(name, False, False, nan, nan, nan, nan, nan, plan_momentum))
+            outcomes.append(
+                JumpOutcome(
+                    name, False, False, nan, nan, nan, nan, nan, plan_momentum, nan, plan_pitch[0], nan, plan_pitch[1]
+                )
+            )
             continue
         record = trace.jumps[n]
-        takeoff = np.nan
-        if record.takeoff is not None:
-            takeoff = float(trace.k_W[min(np.searchsorted(trace.t, record.takeoff), len(trace.t) - 1), 1])
+
         outcomes.append(
             JumpOutcome(
                 name=record.name,
@@ -145,8 +165,12 @@ def run_seed(scenario: JumpScenario, seed: int, library_dir: str | None = None, 
                 com_rise=float(record.com_apex - record.com_height_before),
                 foot_clearance=float(record.foot_clearance),
                 distance=float(record.distance),
-                takeoff_pitch_momentum=takeoff,
+                takeoff_pitch_momentum=at(record.takeoff, trace.k_W[:, 1]),
                 plan_takeoff_pitch_momentum=plan_momentum,
+                takeoff_pitch_deg=at(record.takeoff, trace.pitch_deg),
+                plan_takeoff_pitch_deg=float(plan_pitch[0]),
+                touchdown_pitch_deg=at(record.touchdown, trace.pitch_deg),
+                plan_touchdown_pitch_deg=float(plan_pitch[1]),
             )
         )
     return SeedResult(
@@ -207,12 +231,14 @@ def seed_line(result: SeedResult) -> str:
 
 def summary_table(results: Sequence[SeedResult]) -> str:
     """Per jump over the seeds: landed / no fall counts, peak tilt range, CoM rise, distance,
-    takeoff pitch momentum (median) against the plan's."""
+    and the medians of the takeoff pitch momentum and the takeoff and touchdown torso pitch,
+    each against the plan's."""
     if not results:
         return "(no seeds)"
     rows = [
-        "| # | jump | landed | no fall | peak tilt [deg] | CoM rise [m] | distance [m] | takeoff L_y (plan) [N·m·s] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| # | jump | landed | no fall | peak tilt [deg] | CoM rise [m] | distance [m] | takeoff L_y (plan) [N·m·s] "
+        "| pitch at takeoff (plan) [deg] | at touchdown (plan) [deg] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def span(values, fmt):
@@ -222,15 +248,19 @@ def summary_table(results: Sequence[SeedResult]) -> str:
         lo, hi = f"{min(values):{fmt}}", f"{max(values):{fmt}}"
         return lo if lo == hi else f"{lo} to {hi}"
 
+    def median(values, fmt):
+        values = [v for v in values if np.isfinite(v)]
+        return f"{np.median(values):{fmt}}" if values else "–"
+
     for n, first in enumerate(results[0].jumps):
         jumps = [r.jumps[n] for r in results]
-        momentum = [j.takeoff_pitch_momentum for j in jumps if np.isfinite(j.takeoff_pitch_momentum)]
-        median = f"{np.median(momentum):+.2f}" if momentum else "–"
         rows.append(
             f"| {n + 1} | {first.name} | {sum(j.landed for j in jumps)}/{len(jumps)} | "
             f"{sum(j.no_fall for j in jumps)}/{len(jumps)} | {span([j.peak_tilt_deg for j in jumps], '.1f')} | "
             f"{span([j.com_rise for j in jumps], '.3f')} | {span([j.distance for j in jumps], '.2f')} | "
-            f"{median} ({first.plan_takeoff_pitch_momentum:+.2f}) |"
+            f"{median([j.takeoff_pitch_momentum for j in jumps], '+.2f')} ({first.plan_takeoff_pitch_momentum:+.2f}) | "
+            f"{median([j.takeoff_pitch_deg for j in jumps], '+.1f')} ({first.plan_takeoff_pitch_deg:+.1f}) | "
+            f"{median([j.touchdown_pitch_deg for j in jumps], '+.1f')} ({first.plan_touchdown_pitch_deg:+.1f}) |"
         )
     every = [r.seed for r in results if all(j.landed for j in r.jumps) and not r.fallen]
     rows.append("")

@@ -241,6 +241,15 @@ def tilt_deg(quat_xyzw: np.ndarray) -> np.ndarray | float:
     return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
 
 
+def pitch_deg(quat_xyzw: np.ndarray) -> np.ndarray | float:
+    """The base's pitch [deg] of (x, y, z, w) quaternions (unit, broadcast over leading axes):
+    the Z-Y-X (yaw-pitch-roll) Euler pitch, sin θ = −R_zx = 2(wy − xz), positive when the torso
+    leans toward +x (the pitch of ``pinocchio.rpy.matrixToRpy`` and of ``./kuavo review``)."""
+    quat = np.asarray(quat_xyzw, dtype=float)
+    x, y, z, w = (quat[..., i] for i in range(4))
+    return np.degrees(np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0)))
+
+
 def _quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz))

@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from kuavo_description.model import load_kuavo, tilt_deg
+from kuavo_description.model import load_kuavo, pitch_deg, tilt_deg
 from kuavo_description.parameters import CONTACT_POINTS, KUAVO
 
 
@@ -69,3 +69,16 @@ def test_tilt_is_the_angle_of_the_base_z_axis_from_vertical():
     assert tilt_deg([0.0, 0.0, 0.0, 1.0]) == 0.0
     assert abs(tilt_deg([np.sin(np.radians(15.0)), 0.0, 0.0, np.cos(np.radians(15.0))]) - 30.0) < 1e-9
     assert abs(tilt_deg([0.0, 0.0, np.sin(0.7), np.cos(0.7)])) < 1e-12  # yaw does not tilt
+
+
+def test_pitch_is_pinocchios_zyx_euler_pitch():
+    """Oracle: ``pinocchio.rpy.matrixToRpy``; a lean toward +x (a turn about +y) is positive."""
+    rng = np.random.default_rng(4)
+    quats = rng.normal(size=(50, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    expected = [np.degrees(pin.rpy.matrixToRpy(pin.Quaternion(*q[[3, 0, 1, 2]]).matrix())[1]) for q in quats]
+    np.testing.assert_allclose(pitch_deg(quats), expected, atol=1e-7)
+    lean = [0.0, np.sin(np.radians(10.0)), 0.0, np.cos(np.radians(10.0))]
+    assert abs(pitch_deg(lean) - 20.0) < 1e-9
+    z_W = pin.Quaternion(lean[3], *lean[:3]).matrix()[:, 2]
+    assert z_W[0] > 0.3  # the base's z axis leans toward +x
