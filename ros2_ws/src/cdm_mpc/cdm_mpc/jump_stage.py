@@ -104,13 +104,19 @@ class JumpMpc:
 
 
 def plan_channels(
-    mpc: FastMpc, solution: MpcSolution, contact: np.ndarray, t: float, **meta: object
+    mpc: FastMpc,
+    solution: MpcSolution,
+    contact: np.ndarray,
+    t: float,
+    quat_WB: np.ndarray | None = None,
+    **meta: object,
 ) -> tuple[dict[str, np.ndarray], dict[str, object]]:
     """The /mpc/plan payload of a solution from the state at t (:mod:`cdm_planner.reference_codec` channels).
 
     Channels, each (N+1, width) as the codec decodes them: t (from knot 0), stance, r, rd,
-    h, L, rho, f (inputs live on intervals: the last force is held for knot N); metadata
-    kind, state_stamp, t_start and ``meta``.
+    h, L, rho, f (inputs live on intervals: the last force is held for knot N), and where the
+    window has one (a plan's, not the landing's) quat_WB, the plan's torso orientation
+    (``MpcReference.quat_WB``); metadata kind, state_stamp, t_start and ``meta``.
     """
     n = solution.x.shape[0]
     f = np.einsum("ij,kpj->kpi", mpc.dynamics.edges, solution.beta)
@@ -125,5 +131,7 @@ def plan_channels(
         "rho": solution.rho.reshape(n, 12),
         "f": f.reshape(n, 12),
     }
+    if quat_WB is not None:
+        channels["quat_WB"] = quat_WB
     channels = {name: np.asarray(values, dtype=float).reshape(n, -1) for name, values in channels.items()}
     return channels, {"kind": "mpc_plan", "state_stamp": float(t), "t_start": float(t), **meta}

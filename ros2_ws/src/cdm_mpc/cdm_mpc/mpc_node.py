@@ -254,6 +254,7 @@ class MpcNode(GraphNode):
             solution,
             reference.contact,
             t,
+            quat_WB=reference.quat_WB,
             jump_id=self.plan_id if self.plan_id is not None else 0,
             inertia_model=self.config.inertia.model,
             iterations=solution.stats.get("iterations", 0),

@@ -146,6 +146,9 @@ class MpcReference:
         L_final: L*_N [rad].
         L: the orientation along the horizon implied by the plan (N+1, 3), for review only.
         f: the plan's contact forces (N+1, 4, 3) [N]: an initial guess for the solvers, not tracked.
+        quat_WB: the plan's torso orientation (x, y, z, w) at the knots (N+1, 4), not tracked:
+            the MPC's state has no torso, and /mpc/plan passes it on to the IK (Eq. 21's R*
+            where ``CmikConfig.torso_nominal`` is "planned").
     """
 
     r: np.ndarray
@@ -156,6 +159,7 @@ class MpcReference:
     L_final: np.ndarray
     L: np.ndarray | None = None
     f: np.ndarray | None = None
+    quat_WB: np.ndarray | None = None
 
     def validate(self, knots: int) -> None:
         shapes = {
@@ -166,6 +170,8 @@ class MpcReference:
             "contact": (knots + 1, 4),
             "L_final": (3,),
         }
+        if self.quat_WB is not None:
+            shapes["quat_WB"] = (knots + 1, 4)
         for name, shape in shapes.items():
             value = np.asarray(getattr(self, name))
             if value.size == 0:

@@ -14,6 +14,9 @@ The plan has no L, so the reference integrates it with the MPC's own inertia mod
 along the plan, L_ref(t) = ∫ ^ω̄I_h(ξ_plan)⁻¹ h_plan dt from L = 0 at the plan's start
 (Eq. 14-15); L*_N is L_ref at the horizon's end. This keeps the terminal orientation
 consistent with the momentum the MPC is asked to track.
+
+The plan's torso orientation is slerped along too (``MpcReference.quat_WB``): the MPC does
+not track it, it passes it on to the IK.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 from cdm_mpc.inertia_model import CentroidalInertiaModel
 from cdm_mpc.problem import MpcConfig, MpcInputError, MpcReference
 from cdm_planner.kinodynamic import Trajectory
+from kuavo_description.model import interpolate_quaternions
 
 
 def _interpolate(t: np.ndarray, knots_t: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -57,6 +61,7 @@ class PlanReference:
         self.rd = _interpolate(t, plan.t, plan.rd)
         self.h = _interpolate(t, plan.t, plan.h)
         self.rho = _interpolate(t, plan.t, plan.rho)
+        self.quat_WB = interpolate_quaternions(t, plan.t, plan.q[:, 3:7])
         self.f = plan.f[interval]  # the planner's forces are piecewise constant over its intervals
         ends = np.minimum(interval + 1, len(plan.t) - 1)
         self.contact = np.repeat((plan.stance[interval] & plan.stance[ends])[:, None], 4, axis=1)
@@ -80,6 +85,7 @@ class PlanReference:
             L_final=self.L[idx[-1]].copy(),
             L=self.L[idx],
             f=self.f[idx],
+            quat_WB=self.quat_WB[idx],
         )
 
 

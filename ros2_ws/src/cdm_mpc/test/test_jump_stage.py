@@ -115,6 +115,32 @@ def test_a_new_jump_solves_cold_and_later_ticks_warm(setup):
     f = np.einsum("ij,kpj->kpi", mpc.dynamics.edges, first.beta)
     np.testing.assert_allclose(channels["f"][:-1], f.reshape(-1, 12))
     np.testing.assert_array_equal(channels["f"][-1], channels["f"][-2])
+    # a plan's window carries the plan's torso orientation on to /mpc/plan; the landing's has none
+    with_torso, _ = plan_channels(mpc, first, window.contact, 0.5, window.quat_WB, jump_id=1)
+    np.testing.assert_array_equal(with_torso["quat_WB"], window.quat_WB)
+    assert LandingReference(state_at(reference.window(0.5)), 1.3, 0.6, config).window(1.3).quat_WB is None
+
+
+def test_a_plan_window_slerps_the_plans_torso_orientation(setup):
+    """At the planner's knots the window's quat_WB is the plan's base quaternion; between them
+    (10 ms of a 50 ms knot) the slerp, with the reference's Δt; held past the plan's end."""
+    import pinocchio as pin
+
+    from kuavo_description.model import pitch_deg
+
+    config, mpc, _ = setup
+    plan = TrajectoryLibrary.load().trajectory("chained_1.5")  # its launch pitches the torso to +25°
+    reference = PlanReference(plan, 0.5, config, mpc.dynamics.inertia)
+    window = reference.window(0.5)
+    window.validate(config.knots)
+    knots = np.arange(0, config.knots + 1, round(plan.spec.dt / config.dt))
+    np.testing.assert_allclose(
+        np.abs(np.sum(window.quat_WB[knots] * plan.q[: knots.size, 3:7], axis=1)), 1.0, atol=1e-12
+    )
+    q0, q1 = (pin.Quaternion(plan.q[k, 6], *plan.q[k, 3:6]) for k in (4, 5))
+    np.testing.assert_allclose(np.abs(window.quat_WB[22] @ q0.slerp(0.4, q1).coeffs()), 1.0, atol=1e-12)
+    assert abs(pitch_deg(window.quat_WB).max() - pitch_deg(plan.q[:, 3:7]).max()) < 0.5
+    np.testing.assert_array_equal(reference.window(10.0).quat_WB[0], reference.quat_WB[-1])
 
 
 def test_without_a_current_jump_there_is_nothing_to_track(setup):

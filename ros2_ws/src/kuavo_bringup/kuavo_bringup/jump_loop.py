@@ -266,7 +266,9 @@ def run_jumps(
             started = time.perf_counter()
             solution, window = jump_mpc.solve(t, state, decision, supervisor.current.plan)
             mpc_times.append(time.perf_counter() - started)
-            plan = MpcPlan.from_channels(*plan_channels(mpc, solution, window.contact, t))  # what /mpc/plan carries
+            plan = MpcPlan.from_channels(
+                *plan_channels(mpc, solution, window.contact, t, window.quat_WB)
+            )  # what /mpc/plan carries
         elif not decision.active:
             plan = None
         started = time.perf_counter()

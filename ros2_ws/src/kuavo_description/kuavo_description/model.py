@@ -250,6 +250,25 @@ def pitch_deg(quat_xyzw: np.ndarray) -> np.ndarray | float:
     return np.degrees(np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0)))
 
 
+def interpolate_quaternions(t: np.ndarray, t_knots: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) quaternions at times ``t`` (n,), slerped between the knots' (K, 4) at
+    ``t_knots`` (K,, increasing) and held at the ends; the result is (n, 4), unit."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    t_knots, quat_xyzw = np.asarray(t_knots, dtype=float), np.asarray(quat_xyzw, dtype=float)
+    if t_knots.ndim != 1 or quat_xyzw.shape != (t_knots.size, 4) or t_knots.size < 1:
+        raise ValueError(f"need K knot times and (K, 4) quaternions, got {t_knots.shape} and {quat_xyzw.shape}")
+    out = np.empty((t.size, 4))
+    for n, tn in enumerate(t):
+        i = int(np.clip(np.searchsorted(t_knots, tn, side="right") - 1, 0, max(t_knots.size - 2, 0)))
+        j = min(i + 1, t_knots.size - 1)
+        span = t_knots[j] - t_knots[i]
+        a = 0.0 if span <= 0.0 else float(np.clip((tn - t_knots[i]) / span, 0.0, 1.0))
+        q0 = pin.Quaternion(quat_xyzw[i, 3], *quat_xyzw[i, :3]).normalized()
+        q1 = pin.Quaternion(quat_xyzw[j, 3], *quat_xyzw[j, :3]).normalized()
+        out[n] = q0.slerp(a, q1).coeffs()
+    return out
+
+
 def _quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz))

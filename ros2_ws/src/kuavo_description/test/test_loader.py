@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from kuavo_description.model import load_kuavo, pitch_deg, tilt_deg
+from kuavo_description.model import interpolate_quaternions, load_kuavo, pitch_deg, tilt_deg
 from kuavo_description.parameters import CONTACT_POINTS, KUAVO
 
 
@@ -82,3 +82,19 @@ def test_pitch_is_pinocchios_zyx_euler_pitch():
     assert abs(pitch_deg(lean) - 20.0) < 1e-9
     z_W = pin.Quaternion(lean[3], *lean[:3]).matrix()[:, 2]
     assert z_W[0] > 0.3  # the base's z axis leans toward +x
+
+
+def test_quaternions_are_slerped_between_knots_and_held_at_the_ends():
+    """Halfway between 0° and 40° of pitch is 20° (a straight lerp of the coefficients, normalised,
+    gives the same axis but not a constant rate: 10° at a quarter is the slerp's); held outside."""
+
+    def about_y(deg):
+        return [0.0, np.sin(np.radians(deg) / 2), 0.0, np.cos(np.radians(deg) / 2)]
+
+    knots = np.array([0.0, 0.1, 0.3])
+    quats = np.array([about_y(0.0), about_y(40.0), about_y(40.0)])
+    out = interpolate_quaternions([-1.0, 0.0, 0.025, 0.05, 0.1, 0.2, 5.0], knots, quats)
+    np.testing.assert_allclose(pitch_deg(out), [0.0, 0.0, 10.0, 20.0, 40.0, 40.0, 40.0], atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-12)
+    with pytest.raises(ValueError, match="quaternions"):
+        interpolate_quaternions([0.0], knots, quats[:2])

@@ -16,6 +16,7 @@ ik_node:
       k_R_landing: 3.0     # the same in the landing phase (Table II: 1; see CmikConfig)
       follow_time_constant: 0.1  # [s] its time constant
       stance_feet: planned # stance points in the plan's last stance interval: planned (interpolated) or held (at the knot)
+      torso_nominal: level # Eq. (21)'s R* in stance: level, or planned (the planner's torso, where /mpc/plan carries it)
     landing:
       kp_xi: 0.1           # Table II
       kd_xi: 0.03

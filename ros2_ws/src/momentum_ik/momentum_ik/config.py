@@ -119,6 +119,15 @@ class CmikConfig:
             falls in its 2.0 m/s relaunches (seeds 0–2; a plan made for a 1.5 m/s touchdown
             relaunches the 2.0 m/s one), so "planned" stays the default until those relaunches
             have plans (docs/closed_loop.md).
+        torso_nominal: Eq. (21)'s R* while a contact point is in stance: "level", upright
+            with the robot's heading (as in flight and landing, and standing), or "planned",
+            the planner's torso orientation at the tick where /mpc/plan carries it (a jump's
+            launch; ``quat_WB``). The MPC's state has no torso, so with "level" nothing tells
+            the IK the plan's torso pitch: the continuous Case 2's launches swing the torso
+            −20° → +30° → +14° in 0.3 s (chained_2.0), and the robot took off 4–18° behind the
+            plan's pitch in every chained jump (seeds 0–7, medians). With "planned" and k_R 3
+            the takeoffs come within 2–3° of the plan from 1.0 m/s on, but the 2.0 m/s flights
+            then land further back; not the default (docs/closed_loop.md).
     """
 
     k_rho: float = 10.0
@@ -139,10 +148,13 @@ class CmikConfig:
     instantaneous_iterations: int = 3
     instantaneous_tolerance: float = 1e-9
     stance_feet: str = "planned"
+    torso_nominal: str = "level"
 
     def __post_init__(self) -> None:
         if self.stance_feet not in ("planned", "held"):
             raise ConfigError(f"stance_feet must be 'planned' or 'held', got {self.stance_feet!r}")
+        if self.torso_nominal not in ("level", "planned"):
+            raise ConfigError(f"torso_nominal must be 'level' or 'planned', got {self.torso_nominal!r}")
 
 
 @dataclass(frozen=True)

@@ -246,12 +246,16 @@ class CentroidalIkController:
             if T > 0.0:  # not in the paper: the feet meet the floor standing still over it
                 dt = np.where(swing, plan.touchdown_times(t) - t, np.nan)
                 contacts, contact_rates = ground_speed_matching(contacts, contact_rates, H[:3] / m.mass, dt, T)
+        R_star = self.R_star
+        if self.ik.config.torso_nominal == "planned" and s.quat_W_torso is not None and stance.any():
+            x, y, z, w = s.quat_W_torso  # the planner's torso, where the plan carries it (launch)
+            R_star = pin.Quaternion(w, x, y, z).toRotationMatrix()
         target = CentroidalTarget(
             p_W_com=s.p_W_com,
             v_W_com=s.v_W_com,
             h=s.h,
             p_W_contacts=contacts,
             v_W_contacts=contact_rates,
-            R_W_torso_nominal=self.R_star,
+            R_W_torso_nominal=R_star,
         )
         return target, stance, s.f_W_contacts

@@ -1,8 +1,10 @@
 """The MPC's plan as the IK reads it: channels by name, sampled at control ticks (ROS-free).
 
 /mpc/plan (:mod:`cdm_planner.reference_codec`, ``kind=mpc_plan``) carries knots 10 ms apart
-with channels ``t, stance, r, rd, h, L, rho, f``; the control loop runs faster (2 ms), so
-the IK interpolates linearly between knots and takes ρ̇ from the bracketing knots.
+with channels ``t, stance, r, rd, h, L, rho, f`` and, in a jump's launch and flight, the
+plan's torso orientation ``quat_WB``; the control loop runs faster (2 ms), so the IK
+interpolates linearly between knots (the orientation by slerp) and takes ρ̇ from the
+bracketing knots.
 """
 
 from __future__ import annotations
@@ -11,7 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kuavo_description.model import interpolate_quaternions
+
 REQUIRED = {"t": 1, "stance": 4, "r": 3, "rd": 3, "h": 3, "rho": 12}
+OPTIONAL = {"f": 12, "quat_WB": 4}
 
 
 class PlanRejected(ValueError):
@@ -28,6 +33,8 @@ class PlanSample:
         stance: contact schedule of the interval holding the instant (4,) bool.
         f_W_contacts: the planned contact forces of that interval (4, 3) [N], or None if the
             plan has no ``f`` channel.
+        quat_W_torso: the planner's torso orientation (x, y, z, w) at the instant (4,), or None
+            if the plan has no ``quat_WB`` channel.
     """
 
     p_W_com: np.ndarray
@@ -37,6 +44,7 @@ class PlanSample:
     v_W_contacts: np.ndarray
     stance: np.ndarray
     f_W_contacts: np.ndarray | None = None
+    quat_W_torso: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -51,6 +59,7 @@ class MpcPlan:
     rho: np.ndarray  # (K, 4, 3)
     state_stamp: float  # time of the state the MPC solved from [s]
     f: np.ndarray | None = None  # (K, 4, 3) contact forces, piecewise constant over the knot intervals
+    quat_WB: np.ndarray | None = None  # (K, 4) the planner's torso orientation (x, y, z, w), unit
 
     @classmethod
     def from_channels(cls, channels: dict[str, np.ndarray], meta: dict[str, str]) -> MpcPlan:
@@ -67,12 +76,15 @@ class MpcPlan:
             state_stamp = float(meta.get("state_stamp", t_start))
         except (KeyError, ValueError) as exc:
             raise PlanRejected(f"plan metadata lacks a numeric t_start/state_stamp: {exc}") from exc
-        optional = ["f"] if "f" in channels else []
-        if optional and channels["f"].shape[1] != 12:
-            raise PlanRejected(f"plan channel f has width {channels['f'].shape[1]}, expected 12")
+        optional = [n for n in OPTIONAL if n in channels]
+        wrong = [f"{n}[{channels[n].shape[1]}≠{OPTIONAL[n]}]" for n in optional if channels[n].shape[1] != OPTIONAL[n]]
+        if wrong:
+            raise PlanRejected(f"plan channels have the wrong widths: {wrong}")
         values = np.concatenate([channels[n].ravel() for n in [*REQUIRED, *optional]] + [[t_start, state_stamp]])
         if not np.isfinite(values).all():
             raise PlanRejected("plan has non-finite values")
+        if "quat_WB" in optional and np.abs(np.linalg.norm(channels["quat_WB"], axis=1) - 1.0).max() > 1e-6:
+            raise PlanRejected("plan channel quat_WB has quaternions that are not unit")
         t = t_start + channels["t"][:, 0]
         if t.size < 2 or np.any(np.diff(t) <= 0.0):
             raise PlanRejected("plan needs at least 2 knots with increasing times")
@@ -84,7 +96,8 @@ class MpcPlan:
             h=channels["h"],
             rho=channels["rho"].reshape(-1, 4, 3),
             state_stamp=state_stamp,
-            f=channels["f"].reshape(-1, 4, 3) if optional else None,
+            f=channels["f"].reshape(-1, 4, 3) if "f" in optional else None,
+            quat_WB=channels["quat_WB"].copy() if "quat_WB" in optional else None,
         )
 
     def sample(self, t: float, rate_span: int = 1, hold_stance: bool = False) -> PlanSample:
@@ -122,6 +135,9 @@ class MpcPlan:
             v_W_contacts=v_W_contacts,
             stance=stance,
             f_W_contacts=None if self.f is None else self.f[i].copy(),
+            quat_W_torso=None
+            if self.quat_WB is None
+            else interpolate_quaternions([t], self.t[i : i + 2], self.quat_WB[i : i + 2])[0],
         )
 
     def _next_stance_knots(self, t: float) -> list[int | None]:

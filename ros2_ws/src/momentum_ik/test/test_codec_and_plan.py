@@ -153,6 +153,58 @@ def test_held_stance_points_stay_at_their_knot_until_the_interval_ends(kuavo):
     np.testing.assert_array_equal(held.p_W_contacts, planned.p_W_contacts)
 
 
+def _about_y(deg):
+    return np.array([0.0, np.sin(np.radians(deg) / 2), 0.0, np.cos(np.radians(deg) / 2)])
+
+
+def test_the_plans_torso_orientation_is_slerped_and_checked(kuavo):
+    channels = plan_channels(kuavo)
+    channels["quat_WB"] = np.array([_about_y(2.0 * k) for k in range(11)])  # 2° per 10 ms knot
+    msg = reference_codec.encode_channels(channels, {"kind": "mpc_plan", "t_start": 2.0, "state_stamp": 2.0})
+    plan = MpcPlan.from_channels(*reference_codec.decode_channels(msg))
+    from kuavo_description.model import pitch_deg
+
+    assert pitch_deg(plan.sample(2.025).quat_W_torso) == pytest.approx(5.0, abs=1e-9)
+    assert pitch_deg(plan.sample(9.0).quat_W_torso) == pytest.approx(20.0, abs=1e-9)  # held at the end
+    assert (
+        MpcPlan.from_channels(plan_channels(kuavo), {"kind": "mpc_plan", "t_start": "0"}).sample(0.0).quat_W_torso
+        is None
+    )
+    for bad, reason in ((channels["quat_WB"][:, :3], "wrong widths"), (2.0 * channels["quat_WB"], "not unit")):
+        with pytest.raises(PlanRejected, match=reason):
+            MpcPlan.from_channels({**channels, "quat_WB": bad}, {"kind": "mpc_plan", "t_start": "0"})
+
+
+def test_planned_torso_nominal_takes_r_star_from_the_plan_in_stance_only(kuavo):
+    """``CmikConfig.torso_nominal``: "planned" makes Eq. (21)'s R* the plan's torso where the
+    plan carries it and a point is in stance; "level" (the default) keeps it upright. In flight
+    it is level either way, and the IK's reference moves toward R* only where it is asked to."""
+    from momentum_ik.config import CmikConfig
+
+    channels = plan_channels(kuavo)
+    channels["quat_WB"] = np.tile(_about_y(20.0), (11, 1))
+    plan = MpcPlan.from_channels(channels, {"kind": "mpc_plan", "t_start": "0.0", "state_stamp": "0.0"})
+    q, v = kuavo.q_nominal.copy(), np.zeros(16)
+    pitch = {}
+    for option in ("level", "planned"):
+        controller = CentroidalIkController(kuavo, CmikConfig(torso_nominal=option, k_R=3.0))
+        controller.step(0.0, q, v, None, 0.002)
+        target, _, _ = controller._plan_target(plan, 0.01, v, None)
+        flight, _, _ = controller._plan_target(plan, 0.01, v, np.zeros(4, bool))
+        np.testing.assert_allclose(flight.R_W_torso_nominal, controller.R_star, atol=1e-12)
+        if option == "level":
+            np.testing.assert_allclose(target.R_W_torso_nominal, controller.R_star, atol=1e-12)
+        else:
+            x, y, z, w = _about_y(20.0)
+            np.testing.assert_allclose(
+                target.R_W_torso_nominal, pin.Quaternion(w, x, y, z).toRotationMatrix(), atol=1e-12
+            )
+        for k in range(1, 40):
+            step = controller.step(0.002 * k, q, v, plan, 0.002)
+        pitch[option] = float(np.degrees(pin.rpy.matrixToRpy(pin.Quaternion(step.q[6], *step.q[3:6]).matrix())[1]))
+    assert abs(pitch["level"]) < 0.5 and pitch["planned"] > 2.0
+
+
 def test_the_stance_feet_option_is_checked():
     from kuavo_description.typed_config import ConfigError
     from momentum_ik.config import CmikConfig
@@ -160,6 +212,9 @@ def test_the_stance_feet_option_is_checked():
     assert CmikConfig().stance_feet == "planned"
     with pytest.raises(ConfigError, match="stance_feet"):
         CmikConfig(stance_feet="hold")
+    assert CmikConfig().torso_nominal == "level"
+    with pytest.raises(ConfigError, match="torso_nominal"):
+        CmikConfig(torso_nominal="plan")
 
 
 def test_controller_holds_without_a_plan_and_lifts_a_swing_foot_with_the_landing_law(kuavo):
