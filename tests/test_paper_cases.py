@@ -217,6 +217,39 @@ def case2_continuous():
     return run_jumps(load_scenario("case2_continuous").scenario)
 
 
+def takeoff_pitch_errors(trace, jumps: slice) -> list[float]:
+    """The torso's ground-truth pitch at each takeoff minus its plan's at the takeoff knot [deg]."""
+    from cdm_planner.library import TrajectoryLibrary
+    from kuavo_description.model import pitch_deg
+
+    library = TrajectoryLibrary.load()
+    errors = []
+    for jump in trace.jumps[jumps]:
+        plan = library.trajectory(jump.name)
+        planned = pitch_deg(plan.q[plan.spec.takeoff_knot, 3:7])
+        errors.append(float(trace.pitch_deg[np.searchsorted(trace.t, jump.takeoff)] - planned))
+    return errors
+
+
+def test_case2_continuous_with_the_planned_torso_takes_off_at_the_plans_pitch(case2_continuous):
+    """``scenarios/case2_continuous_planned_torso.yaml``: Eq. (21)'s R* from the planner's torso
+    in the launches (``CmikConfig.torso_nominal`` "planned", k_R 3, stance feet held). The
+    MPC's state has no torso; with the level R* the chained launches from 1.0 m/s on take off
+    behind the plan's pitch. Measured (seed 0), jumps 4–8 (3 × 1.0, 2 × 1.5 m/s): planned
+    +1.3 / −3.4 / −2.3 / +3.2 / −4.9° off the plan (mean 3.0°), all of the first eight
+    landing; level −4.1 / −10.4 / −5.3 / −8.2 / −22.4° (mean 10.1°), the eighth (the relaunch
+    into 2.0 m/s) not landing. Seeds 0–7: the eighth lands for 8 of 8 planned, 1 of 8 level;
+    the 2.0 → 2.0 relaunch falls for 6 of 8 planned, none level (docs/closed_loop.md)."""
+    planned = run_jumps(load_scenario("case2_continuous_planned_torso").scenario)
+    assert len(planned.jumps) >= 9 and all(j.landed for j in planned.jumps[:8])
+    errors = {
+        "planned": takeoff_pitch_errors(planned, slice(3, 8)),
+        "level": takeoff_pitch_errors(case2_continuous, slice(3, 8)),
+    }
+    assert max(abs(e) for e in errors["planned"]) < 6.0, errors
+    assert np.mean(np.abs(errors["level"])) > 8.0 and max(errors["level"]) < 0.0, errors
+
+
 def plan_cycle_distance(plan, chained_next: bool) -> float:
     """The plan's CoM travel over its jump cycle: to its touchdown when the next jump is chained
     (that touchdown starts it), else to its end."""
