@@ -124,10 +124,12 @@ class CmikConfig:
             the planner's torso orientation at the tick where /mpc/plan carries it (a jump's
             launch; ``quat_WB``). The MPC's state has no torso, so with "level" nothing tells
             the IK the plan's torso pitch: the continuous Case 2's launches swing the torso
-            −20° → +30° → +14° in 0.3 s (chained_2.0), and the robot took off 4–18° behind the
+            −20° → +30° → +14° in 0.3 s (chained_2.0), and the robot took off 4–31° behind the
             plan's pitch in every chained jump (seeds 0–7, medians). With "planned" and k_R 3
-            the takeoffs come within 2–3° of the plan from 1.0 m/s on, but the 2.0 m/s flights
-            then land further back; not the default (docs/closed_loop.md).
+            the 1.0 and 1.5 m/s takeoffs come within 0.1–4.3° of the plan's, and with the
+            stance feet held too the relaunch into 2.0 m/s lands for 8 of 8 seeds (the default:
+            1), but the 2.0 m/s plans then land the robot 25° back and the 2.0 → 2.0 relaunch
+            falls for 6 of 8; not the default (docs/closed_loop.md).
     """
 
     k_rho: float = 10.0
