@@ -252,21 +252,31 @@ def pitch_deg(quat_xyzw: np.ndarray) -> np.ndarray | float:
 
 def interpolate_quaternions(t: np.ndarray, t_knots: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
     """(x, y, z, w) quaternions at times ``t`` (n,), slerped between the knots' (K, 4) at
-    ``t_knots`` (K,, increasing) and held at the ends; the result is (n, 4), unit."""
+    ``t_knots`` (K,, increasing) and held at the ends; the result is (n, 4), unit.
+
+    Along the shorter arc: q(a) = q₀ sin((1 − a)θ)/sin θ + q₁ sin(aθ)/sin θ with cos θ = |q₀·q₁|
+    (a linear blend, normalised, below θ = 1e-6). Vectorised over t; Pinocchio's
+    ``Quaternion.slerp`` is the test's oracle.
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     t_knots, quat_xyzw = np.asarray(t_knots, dtype=float), np.asarray(quat_xyzw, dtype=float)
-    if t_knots.ndim != 1 or quat_xyzw.shape != (t_knots.size, 4) or t_knots.size < 1:
+    if t_knots.ndim != 1 or t_knots.size < 1 or quat_xyzw.shape != (t_knots.size, 4):
         raise ValueError(f"need K knot times and (K, 4) quaternions, got {t_knots.shape} and {quat_xyzw.shape}")
-    out = np.empty((t.size, 4))
-    for n, tn in enumerate(t):
-        i = int(np.clip(np.searchsorted(t_knots, tn, side="right") - 1, 0, max(t_knots.size - 2, 0)))
-        j = min(i + 1, t_knots.size - 1)
-        span = t_knots[j] - t_knots[i]
-        a = 0.0 if span <= 0.0 else float(np.clip((tn - t_knots[i]) / span, 0.0, 1.0))
-        q0 = pin.Quaternion(quat_xyzw[i, 3], *quat_xyzw[i, :3]).normalized()
-        q1 = pin.Quaternion(quat_xyzw[j, 3], *quat_xyzw[j, :3]).normalized()
-        out[n] = q0.slerp(a, q1).coeffs()
-    return out
+    quats = quat_xyzw / np.linalg.norm(quat_xyzw, axis=1, keepdims=True)
+    i = np.clip(np.searchsorted(t_knots, t, side="right") - 1, 0, max(t_knots.size - 2, 0))
+    j = np.minimum(i + 1, t_knots.size - 1)
+    span = t_knots[j] - t_knots[i]
+    a = np.clip(np.divide(t - t_knots[i], span, out=np.zeros_like(t), where=span > 0.0), 0.0, 1.0)[:, None]
+    q0, q1 = quats[i], quats[j]
+    dot = np.sum(q0 * q1, axis=1, keepdims=True)
+    q1 = np.where(dot < 0.0, -q1, q1)
+    theta = np.arccos(np.clip(np.abs(dot), 0.0, 1.0))
+    small = theta < 1e-6
+    sin_theta = np.where(small, 1.0, np.sin(theta))
+    w0 = np.where(small, 1.0 - a, np.sin((1.0 - a) * theta) / sin_theta)
+    w1 = np.where(small, a, np.sin(a * theta) / sin_theta)
+    out = w0 * q0 + w1 * q1
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
 def _quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:

@@ -98,3 +98,21 @@ def test_quaternions_are_slerped_between_knots_and_held_at_the_ends():
     np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-12)
     with pytest.raises(ValueError, match="quaternions"):
         interpolate_quaternions([0.0], knots, quats[:2])
+
+
+def test_quaternion_slerp_is_pinocchios():
+    """Oracle: ``pinocchio.Quaternion.slerp`` between random knots (either sign of the second,
+    both pick the shorter arc), and a pair 1e-8 rad apart (the linear branch)."""
+    rng = np.random.default_rng(5)
+    quats = rng.normal(size=(6, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    knots = np.array([0.0, 0.1, 0.2, 0.3, 0.4, 0.5])
+    t = rng.uniform(0.0, 0.5, size=40)
+    out = interpolate_quaternions(t, knots, quats)
+    for tn, q in zip(t, out, strict=True):
+        i = min(int(tn / 0.1), 4)
+        q0, q1 = (pin.Quaternion(float(x[3]), *x[:3]) for x in quats[[i, i + 1]])
+        expected = q0.slerp((tn - knots[i]) / 0.1, q1).coeffs()
+        assert abs(abs(q @ expected) - 1.0) < 1e-12  # the same rotation (q and −q)
+    near = np.array([[0.0, 0.0, 0.0, 1.0], [0.0, np.sin(5e-9), 0.0, np.cos(5e-9)]])
+    np.testing.assert_allclose(interpolate_quaternions([0.5], [0.0, 1.0], near)[0], [0.0, 2.5e-9, 0.0, 1.0], atol=1e-15)

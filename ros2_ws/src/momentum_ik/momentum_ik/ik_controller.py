@@ -247,9 +247,10 @@ class CentroidalIkController:
                 dt = np.where(swing, plan.touchdown_times(t) - t, np.nan)
                 contacts, contact_rates = ground_speed_matching(contacts, contact_rates, H[:3] / m.mass, dt, T)
         R_star = self.R_star
-        if self.ik.config.torso_nominal == "planned" and s.quat_W_torso is not None and stance.any():
-            x, y, z, w = s.quat_W_torso  # the planner's torso, where the plan carries it (launch)
-            R_star = pin.Quaternion(w, x, y, z).toRotationMatrix()
+        if self.ik.config.torso_nominal == "planned" and stance.any():
+            quat = plan.torso_orientation(t)  # the planner's torso, where the plan carries it (launch)
+            if quat is not None:
+                R_star = pin.Quaternion(quat[3], *quat[:3]).toRotationMatrix()
         target = CentroidalTarget(
             p_W_com=s.p_W_com,
             v_W_com=s.v_W_com,

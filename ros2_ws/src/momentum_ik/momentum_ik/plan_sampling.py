@@ -33,8 +33,6 @@ class PlanSample:
         stance: contact schedule of the interval holding the instant (4,) bool.
         f_W_contacts: the planned contact forces of that interval (4, 3) [N], or None if the
             plan has no ``f`` channel.
-        quat_W_torso: the planner's torso orientation (x, y, z, w) at the instant (4,), or None
-            if the plan has no ``quat_WB`` channel.
     """
 
     p_W_com: np.ndarray
@@ -44,7 +42,6 @@ class PlanSample:
     v_W_contacts: np.ndarray
     stance: np.ndarray
     f_W_contacts: np.ndarray | None = None
-    quat_W_torso: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -135,10 +132,18 @@ class MpcPlan:
             v_W_contacts=v_W_contacts,
             stance=stance,
             f_W_contacts=None if self.f is None else self.f[i].copy(),
-            quat_W_torso=None
-            if self.quat_WB is None
-            else interpolate_quaternions([t], self.t[i : i + 2], self.quat_WB[i : i + 2])[0],
         )
+
+    def torso_orientation(self, t: float) -> np.ndarray | None:
+        """The planner's torso orientation (x, y, z, w) at t, slerped between the knots (held
+        at the ends); None if the plan has no ``quat_WB`` channel. Apart from :meth:`sample`,
+        which runs every tick: the slerp costs ≈ 80 µs, and only ``torso_nominal`` "planned"
+        needs it."""
+        if self.quat_WB is None:
+            return None
+        t = min(max(float(t), float(self.t[0])), float(self.t[-1]))
+        i = min(max(int(np.searchsorted(self.t, t, side="right")) - 1, 0), self.t.size - 2)
+        return interpolate_quaternions([t], self.t[i : i + 2], self.quat_WB[i : i + 2])[0]
 
     def _next_stance_knots(self, t: float) -> list[int | None]:
         """Per contact point, the index of its next stance knot from the interval holding t (None if none)."""

@@ -164,12 +164,10 @@ def test_the_plans_torso_orientation_is_slerped_and_checked(kuavo):
     plan = MpcPlan.from_channels(*reference_codec.decode_channels(msg))
     from kuavo_description.model import pitch_deg
 
-    assert pitch_deg(plan.sample(2.025).quat_W_torso) == pytest.approx(5.0, abs=1e-9)
-    assert pitch_deg(plan.sample(9.0).quat_W_torso) == pytest.approx(20.0, abs=1e-9)  # held at the end
-    assert (
-        MpcPlan.from_channels(plan_channels(kuavo), {"kind": "mpc_plan", "t_start": "0"}).sample(0.0).quat_W_torso
-        is None
-    )
+    assert pitch_deg(plan.torso_orientation(2.025)) == pytest.approx(5.0, abs=1e-9)
+    assert pitch_deg(plan.torso_orientation(9.0)) == pytest.approx(20.0, abs=1e-9)  # held at the end
+    without = MpcPlan.from_channels(plan_channels(kuavo), {"kind": "mpc_plan", "t_start": "0"})
+    assert without.torso_orientation(0.0) is None
     for bad, reason in ((channels["quat_WB"][:, :3], "wrong widths"), (2.0 * channels["quat_WB"], "not unit")):
         with pytest.raises(PlanRejected, match=reason):
             MpcPlan.from_channels({**channels, "quat_WB": bad}, {"kind": "mpc_plan", "t_start": "0"})
