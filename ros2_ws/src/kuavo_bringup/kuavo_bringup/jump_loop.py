@@ -242,7 +242,7 @@ def run_jumps(
     jump_mpc = JumpMpc(mpc)
     jump_ik = JumpIk(ik, s.force_feedforward, s.momentum_task, s.ik_follows_measured)
 
-    rec = {k: [] for k in ("t", "com", "k", "tilt", "pitch", "phase", "contact", "sole", "tau", *STAGES)}
+    rec = {k: [] for k in ("t", "com", "k", "quat", "phase", "contact", "sole", "tau", *STAGES)}
     mpc_times, failures, fallen = [], 0, None
     plan: MpcPlan | None = None
     n_ticks = round((t_next if s.duration is None else s.duration) / dt)
@@ -295,8 +295,7 @@ def run_jumps(
         rec["t"].append(frame.time)
         rec["com"].append(truth.p_W_com)
         rec["k"].append(angular_momentum_W(sim))
-        rec["tilt"].append(tilt_deg(truth.quat_WB_xyzw))
-        rec["pitch"].append(pitch_deg(truth.quat_WB_xyzw))
+        rec["quat"].append(np.array(truth.quat_WB_xyzw, dtype=float))  # tilt and pitch after the loop
         rec["phase"].append(PHASES.index(phase))
         rec["contact"].append(contact)
         heights = sim.data.site_xpos[kuavo.contact_site_ids][:, 2]
@@ -314,7 +313,8 @@ def run_jumps(
         recorder.close()
     com = np.array(rec["com"])
     t_arr = np.array(rec["t"])
-    tilt, contact, sole = np.array(rec["tilt"]), np.array(rec["contact"]), np.array(rec["sole"])
+    quat = np.array(rec["quat"]).reshape(-1, 4)
+    tilt, contact, sole = tilt_deg(quat), np.array(rec["contact"]), np.array(rec["sole"])
     fall_time = float(t_arr[-1]) if fallen is not None else np.inf
     for n, record in enumerate(supervisor.records):
         air = (t_arr >= (record.takeoff or np.inf)) & (t_arr <= (record.touchdown or -np.inf))
@@ -350,7 +350,7 @@ def run_jumps(
         p_W_com=com,
         k_W=np.array(rec["k"]),
         tilt_deg=tilt,
-        pitch_deg=np.array(rec["pitch"]),
+        pitch_deg=pitch_deg(quat),
         phase=np.array(rec["phase"]),
         contact=contact,
         sole_height=sole,
