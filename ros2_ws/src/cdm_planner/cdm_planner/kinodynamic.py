@@ -58,7 +58,7 @@ import numpy as np
 
 from cdm_planner.jumps import JumpSpec
 from cdm_planner.symbolic_model import build_symbolic_kinematics, quat_to_rotation
-from kuavo_description.model import KuavoModel, load_kuavo
+from kuavo_description.model import KuavoModel, interpolate_quaternions, load_kuavo
 
 GRAVITY = 9.81
 
@@ -180,14 +180,19 @@ def chained_guess(
 
     IPOPT's default start (standing at q* at every knot) puts the feet of every knot where the
     chained jump's start is not; this one starts the iterations from a launch and a flight.
+    A template whose knots are spaced otherwise than ``spec``'s is sampled at ``spec``'s knot
+    times (:func:`resample`), its takeoff at ``spec``'s takeoff.
     """
     N = spec.n_intervals
-    if template.spec.dt != spec.dt:
-        raise ValueError(f"template {template.spec.name} has knots {template.spec.dt} s apart, {spec.name} {spec.dt} s")
-    knots = np.clip(np.arange(N + 1) + template.spec.takeoff_knot - spec.takeoff_knot, 0, len(template.t) - 1)
+    if template.spec.dt == spec.dt:
+        knots = np.clip(np.arange(N + 1) + template.spec.takeoff_knot - spec.takeoff_knot, 0, len(template.t) - 1)
+        sampled = {name: getattr(template, name)[knots] for name in _KNOT_ARRAYS}
+    else:
+        offset = template.spec.takeoff_knot * template.spec.dt - spec.takeoff_knot * spec.dt
+        sampled = resample(template, np.arange(N + 1) * spec.dt + offset)
     q0, v0 = (np.asarray(x, dtype=float) for x in start)
-    shift = ground_shift(template.rho[knots[0]], start_feet)
-    q, v = template.q[knots].copy(), template.v[knots].copy()
+    shift = ground_shift(sampled["rho"][0], start_feet)
+    q, v = sampled["q"].copy(), sampled["v"].copy()
     q[:, 0:3] += shift
     q[0], v[0] = q0, v0
     return Trajectory(
@@ -195,16 +200,34 @@ def chained_guess(
         t=np.arange(N + 1) * spec.dt,
         q=q,
         v=v,
-        r=template.r[knots] + shift,
-        rd=template.rd[knots],
-        rdd=template.rdd[knots],
-        h=template.h[knots],
-        hd=template.hd[knots],
-        rho=template.rho[knots] + shift,
-        beta=template.beta[knots],
-        f=template.f[knots],
+        r=sampled["r"] + shift,
+        rd=sampled["rd"],
+        rdd=sampled["rdd"],
+        h=sampled["h"],
+        hd=sampled["hd"],
+        rho=sampled["rho"] + shift,
+        beta=sampled["beta"],
+        f=sampled["f"],
         stance=spec.stance(),
     )
+
+
+_KNOT_ARRAYS = ("q", "v", "r", "rd", "rdd", "h", "hd", "rho", "beta", "f")
+
+
+def resample(trajectory: Trajectory, times: np.ndarray) -> dict[str, np.ndarray]:
+    """The knot arrays of ``trajectory`` at ``times`` [s] (its own clock, held at either end):
+    linear between knots, the base quaternion slerped (kept unit). A guess on another knot
+    spacing, not a solution: the samples satisfy none of the NLP's constraints exactly."""
+    times = np.clip(np.asarray(times, dtype=float), trajectory.t[0], trajectory.t[-1])
+    out = {}
+    for name in _KNOT_ARRAYS:
+        values = getattr(trajectory, name)
+        flat = values.reshape(len(trajectory.t), -1)
+        columns = [np.interp(times, trajectory.t, flat[:, j]) for j in range(flat.shape[1])]
+        out[name] = np.stack(columns, axis=1).reshape((len(times), *values.shape[1:]))
+    out["q"][:, 3:7] = interpolate_quaternions(times, trajectory.t, trajectory.q[:, 3:7])
+    return out
 
 
 def solve_chained(planner: KinodynamicPlanner, spec: JumpSpec, before: Trajectory, seed: Trajectory) -> Trajectory:

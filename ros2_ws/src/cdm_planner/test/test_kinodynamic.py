@@ -76,6 +76,39 @@ def test_a_chained_guess_starts_at_the_touchdown_and_keeps_the_templates_takeoff
     np.testing.assert_array_equal(guess.beta[-1], template.beta[-1])
 
 
+def test_a_chained_guess_samples_a_template_on_other_knots_at_the_specs_knot_times():
+    """A 25 ms chained jump seeded with a 50 ms template: the template's takeoff lands on the
+    spec's takeoff knot, knots between the template's are the linear mean (the base quaternion
+    slerped, Pinocchio's slerp the oracle), and the ends hold."""
+    import pinocchio as pin
+
+    from cdm_planner.jumps import JumpSpec
+    from cdm_planner.kinodynamic import chained_guess, touchdown_state
+
+    library = TrajectoryLibrary.load(source_library_dir())
+    before, template = library.trajectory("forward_1.5"), library.trajectory("forward_2.0")
+    spec = JumpSpec("fine", takeoff_velocity_x=2.0, launch_duration=0.3, dt=0.025, start_from="forward_1.5")
+    k = before.spec.touchdown_knot
+    guess = chained_guess(template, spec, touchdown_state(before), before.rho[k])
+    assert guess.q.shape == (spec.n_intervals + 1, 17) and guess.beta.shape == (spec.n_intervals + 1, 4, 4)
+    np.testing.assert_array_equal(guess.q[0], before.q[k])
+    shift = guess.r[spec.takeoff_knot] - template.r[template.spec.takeoff_knot]
+    assert shift[2] == 0.0 and abs(shift[1]) < 1e-12
+    np.testing.assert_allclose(guess.rd[spec.takeoff_knot], template.rd[template.spec.takeoff_knot], atol=1e-12)
+    # one knot after the takeoff: halfway to the template's next knot
+    kt, kg = template.spec.takeoff_knot, spec.takeoff_knot
+    np.testing.assert_allclose(guess.rd[kg + 1], 0.5 * (template.rd[kt] + template.rd[kt + 1]), atol=1e-12)
+    np.testing.assert_allclose(guess.q[kg + 2], template.q[kt + 1] + np.r_[shift, np.zeros(14)], atol=1e-12)
+    a, b = (pin.Quaternion(template.q[kt + j, 3:7]) for j in (0, 1))  # from (x, y, z, w)
+    expected = a.slerp(0.5, b).coeffs()  # (x, y, z, w)
+    np.testing.assert_allclose(guess.q[kg + 1, 3:7] * np.sign(guess.q[kg + 1, 6] * expected[3]), expected, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(guess.q[1:, 3:7], axis=1), 1.0, atol=1e-12)
+    # past the template's end it holds its last knot
+    np.testing.assert_allclose(guess.beta[-1], template.beta[-1], atol=1e-12)
+    with pytest.raises(ValueError):
+        JumpSpec("bad", dt=float("nan"))
+
+
 ITERATIONS_FROM_THE_SOLUTION = 15
 
 
