@@ -250,6 +250,47 @@ def test_case2_continuous_with_the_planned_torso_takes_off_at_the_plans_pitch(ca
     assert np.mean(np.abs(errors["level"])) > 8.0 and max(errors["level"]) < 0.0, errors
 
 
+@pytest.fixture(scope="module")
+def library_25ms(tmp_path_factory):
+    """A copy of the library with ``cdm_planner.jumps.CHAINED_25MS`` solved into it (what
+    ``./kuavo plan-library --out DIR --extras chained_25ms --only …`` does; ≈ 3 min)."""
+    import shutil
+
+    from cdm_planner.jumps import CHAINED_25MS, LIBRARY
+    from cdm_planner.library import TrajectoryLibrary, generate, source_library_dir
+
+    directory = tmp_path_factory.mktemp("library_25ms") / "library"
+    shutil.copytree(source_library_dir(), directory)
+    names = tuple(s.name for s in CHAINED_25MS)
+    generate(LIBRARY + CHAINED_25MS, directory, plots=False, log=lambda _: None, only=names)
+    return TrajectoryLibrary.load(directory)
+
+
+def test_case2_continuous_with_its_2_0_m_per_s_jumps_on_25_ms_knots_lands_nine_in_a_row(library_25ms):
+    """``scenarios/case2_continuous_25ms.yaml``: the 2.0 m/s relaunches planned on 25 ms knots
+    (half Table II's), the IK's torso following the plan's. On 50 ms knots ``chained_2.0``
+    needed 1963 IPOPT iterations and its pitch momentum reaches 9.3 N·m·s; on 25 ms the relaunch
+    into 2.0 m/s converged in 63 (at most 4.0 N·m·s, touching down upright instead of 18° back)
+    and the relaunch from its 2.0 m/s touchdown, which never converged on 50 ms knots, in 52.
+    Measured, seeds 0–7: the first nine jumps land for 8 of 8 (the ninth peaking at 17.7–29.6°;
+    with ``chained_2.0``: 0 of 8), the tenth for 1 of 8."""
+    from kuavo_description.model import pitch_deg
+
+    coarse = library_25ms.trajectory("chained_2.0")
+    for name in ("chained_2.0_25ms", "chained_2.0_after_2.0_25ms"):
+        plan = library_25ms.trajectory(name)
+        assert plan.spec.dt == 0.025 and plan.stats["iterations"] < 300, (name, plan.stats)
+        assert np.abs(plan.h[:, 1]).max() < 0.5 * np.abs(coarse.h[:, 1]).max(), name  # 4.0 / 4.2 against 9.3
+    fine = library_25ms.trajectory("chained_2.0_25ms")
+    touchdown = [
+        float(pitch_deg(p.q[p.spec.touchdown_knot : p.spec.touchdown_knot + 1, 3:7])[0]) for p in (fine, coarse)
+    ]
+    assert abs(touchdown[0]) < 5.0 and touchdown[1] < -15.0, touchdown  # measured −0.0° and −18.3°
+    trace = run_jumps(load_scenario("case2_continuous_25ms").scenario, library=library_25ms)
+    assert len(trace.jumps) >= 10
+    assert all(j.landed for j in trace.jumps[:9]), [(j.name, j.peak_tilt) for j in trace.jumps[:9]]
+
+
 def plan_cycle_distance(plan, chained_next: bool) -> float:
     """The plan's CoM travel over its jump cycle: to its touchdown when the next jump is chained
     (that touchdown starts it), else to its end."""

@@ -32,7 +32,7 @@ import numpy as np
 import yaml
 
 from cdm_planner.joint_torques import inverse_dynamics_torques
-from cdm_planner.jumps import LIBRARY, JumpSpec
+from cdm_planner.jumps import EXTRAS, LIBRARY, JumpSpec
 from cdm_planner.kinodynamic import (
     GRAVITY,
     NLP_REVISION,
@@ -365,9 +365,20 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME",
         help="re-solve only these entries, keep the others of the library as they are",
     )
+    parser.add_argument(
+        "--extras",
+        nargs="+",
+        choices=sorted(EXTRAS),
+        default=(),
+        help="also solve these sets of jumps (cdm_planner.jumps.EXTRAS) after the library's; needs --out",
+    )
     args = parser.parse_args(argv)
+    if args.extras and (args.out is None or Path(args.out).resolve() == source_library_dir().resolve()):
+        print("kuavo plan-library: --extras writes a library of its own; give it --out DIR", file=sys.stderr)
+        return 2
+    specs = LIBRARY + tuple(spec for name in args.extras for spec in EXTRAS[name])
     try:
-        generate(LIBRARY, args.out, plots=not args.no_plots, only=tuple(args.only) if args.only else None)
+        generate(specs, args.out, plots=not args.no_plots, only=tuple(args.only) if args.only else None)
     except LibraryError as exc:
         print(f"kuavo plan-library: {exc}", file=sys.stderr)
         return 2

@@ -274,3 +274,23 @@ def test_a_chained_entry_starts_at_the_touchdown_of_its_entry(library, name):
     np.testing.assert_allclose(tr.rho[0], before.rho[k], atol=1e-9)
     assert tr.stance[0] and np.linalg.norm(tr.rd[0]) > 1.0  # on the ground, not standing still
     assert library.entry(name).spec.start_from == tr.spec.start_from
+
+
+def test_extras_are_solved_only_into_a_library_of_their_own(tmp_path, capsys):
+    """``./kuavo plan-library --extras NAME``: sets of jumps outside the library
+    (:data:`cdm_planner.jumps.EXTRAS`), each starting from a library entry or an extra listed
+    before it; refused without ``--out`` and onto the source library, whose entries are the
+    library's alone (:func:`test_library_holds_every_jump_of_the_config`)."""
+    from cdm_planner import library as lib_module
+    from cdm_planner.jumps import EXTRAS
+
+    for extras in EXTRAS.values():
+        names = [s.name for s in LIBRARY]
+        for spec in extras:
+            assert spec.name not in names and spec.start_from in names, spec
+            names.append(spec.name)
+    assert lib_module.main(["--extras", "chained_25ms"]) == 2
+    assert lib_module.main(["--extras", "chained_25ms", "--out", str(source_library_dir())]) == 2
+    assert "--extras writes a library of its own" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        lib_module.main(["--extras", "nope", "--out", str(tmp_path)])

@@ -1,0 +1,18 @@
+# Case 2 jumped continuously with its 2.0 m/s jumps planned on 25 ms knots
+# (cdm_planner.jumps.CHAINED_25MS, outside the library: solve them into a library of your own
+# with `./kuavo plan-library --out DIR --extras chained_25ms --only chained_2.0_25ms
+# chained_2.0_after_2.0_25ms chained_1.5_after_2.0_25ms` on a copy of the library, then
+# `./kuavo run case2_continuous_25ms --library DIR`), and the IK's torso following the plan's
+# as in case2_continuous_planned_torso.yaml. Seeds 0-7: the first nine jumps land for 8 of 8
+# (the library's 50 ms chained_2.0 with the same IK: 0 of 8 land the ninth), but the 2.0 -> 2.0
+# relaunch still falls for 6 of 8 (docs/closed_loop.md). Not the default.
+description: "Case 2, continuous, the 2.0 m/s jumps on 25 ms knots: twelve chained forward jumps, 0.5 -> 2.0 m/s and down"
+jumps: [forward_0.5, chained_0.5, chained_0.5, chained_1.0, chained_1.0, chained_1.0,
+        chained_1.5, chained_1.5, chained_2.0_25ms, chained_2.0_after_2.0_25ms,
+        chained_1.5_after_2.0_25ms, chained_1.0]
+first_jump_at: 0.5
+rest: 0.0
+inertia_model: cdm
+noise: true
+seed: 0
+cmik_overrides: {torso_nominal: planned, k_R: 3.0, stance_feet: held}
