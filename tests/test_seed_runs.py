@@ -53,6 +53,19 @@ def test_overrides_add_to_the_scenario_files_own():
     assert s.first_jump_at == base.first_jump_at and s.seed == base.seed
 
 
+def test_the_mpc_overrides_reach_the_mpcs_config_with_the_scenarios_inertia_model():
+    """``--set-mpc`` / a scenario's ``mpc_overrides``: MpcConfig fields over the defaults; the
+    inertia model stays the scenario's own field (the SRBM baseline of Case 1)."""
+    from cdm_mpc.problem import MpcConfig
+    from kuavo_bringup.jump_loop import mpc_config
+
+    s = scenario_with("case3", {"inertia_model": "srbm"}, {"mpc": {"swing_step": 0.05}})
+    config = mpc_config(s)
+    assert config.swing_step == 0.05 and config.inertia.model == "srbm"
+    assert mpc_config(scenario_with("case3")) == MpcConfig()
+    assert mpc_config(scenario_with("case2_continuous_25ms")).swing_step == 0.05
+
+
 @pytest.mark.parametrize(
     ("overrides", "parts", "message"),
     [
@@ -64,6 +77,11 @@ def test_overrides_add_to_the_scenario_files_own():
         ({}, {"ik": {"stance_feet": "sometimes"}}, "stance_feet"),
         ({}, {"ik": {"no_such_gain": 1.0}}, "no_such_gain"),
         ({}, {"sim": {"physics_rate_hz": 2000.0}}, "physics_rate_hz"),
+        ({}, {"mpc": {"swing_step": -0.05}}, "swing_step must be finite and positive"),
+        ({}, {"mpc": {"swing_step": float("nan")}}, "swing_step must be finite and positive"),
+        ({}, {"mpc": {"dt": 0.015}}, "not a whole number of control ticks"),
+        ({}, {"mpc": {"inertia": {"model": "srbm"}}}, "the scenario's inertia_model"),
+        ({}, {"mpc": {"horizon": 1.0}}, "horizon"),
         ({}, {"arms": {"k": 1.0}}, "unknown part"),
     ],
 )

@@ -36,6 +36,7 @@ terminal orientation L*_N (upright, the planned heading).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,6 +106,10 @@ class MpcConfig:
         weights = [v for k, v in self.__dict__.items() if k.startswith("w_")]
         if not all(np.isfinite(weights)) or min(weights) < 0:
             raise ConfigError("MPC weights must be finite and non-negative")
+        for name in ("f_max", "xi_min", "swing_step"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigError(f"{name} must be finite and positive, got {value}")
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,8 @@ class JumpScenario:
         (a debugging aid; off in every scenario of the paper).
     duration: stop after this sim time [s] (None: when the last plan and its rest are over).
     wbc_overrides, cmik_overrides, landing_overrides: fields of WbcConfig / CmikConfig / LandingGains to change.
+    mpc_overrides: fields of the MPC's MpcConfig to change (e.g. ``swing_step``); not its inertia
+        model, which is ``inertia_model``.
     estimator_overrides: fields of the state estimator's EstimatorConfig to change (e.g. ``velocity_gate``).
     sim_overrides: fields of the simulator's SimConfig to change (e.g. ``sole_contact_timeconst``, the
         ground's softness under the soles); not its rates, seed or noise, which are fields here.
@@ -100,6 +102,7 @@ class JumpScenario:
     wbc_overrides: dict = field(default_factory=dict)
     cmik_overrides: dict = field(default_factory=dict)
     landing_overrides: dict = field(default_factory=dict)
+    mpc_overrides: dict = field(default_factory=dict)
     estimator_overrides: dict = field(default_factory=dict)
     sim_overrides: dict = field(default_factory=dict)
     force_feedforward: tuple[str, ...] = ("launch", "landing")
@@ -207,7 +210,7 @@ def run_jumps(
     s = scenario
     sim = make_sim(kuavo, s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.disturbances, s.sim_overrides)
     dt = 1.0 / s.control_rate_hz
-    config = MpcConfig(inertia=InertiaModelConfig(model=s.inertia_model))
+    config = mpc_config(s)
     mpc_every = round(config.dt / dt)
     mpc = FastMpc(config, kuavo)
     adapter = StateAdapter(kuavo)
@@ -377,12 +380,30 @@ def check_scenario(scenario: JumpScenario) -> None:
     s = scenario
     if not s.jumps:
         raise ConfigError("the scenario has no jumps")
-    InertiaModelConfig(model=s.inertia_model)
+    mpc_config(s)
     _config("CmikConfig", s.cmik_overrides)
     _config("LandingGains", s.landing_overrides)
     _config("WbcConfig", s.wbc_overrides)
     from_dict(EstimatorConfig, s.estimator_overrides)
     sim_config(s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.sim_overrides)
+
+
+def mpc_config(scenario: JumpScenario) -> MpcConfig:
+    """The MPC's configuration of ``scenario``: its ``mpc_overrides`` over the defaults, with its
+    ``inertia_model``.
+
+    Raises:
+        kuavo_description.typed_config.ConfigError: a bad field or value.
+    """
+    from kuavo_description.typed_config import ConfigError
+
+    if "inertia" in scenario.mpc_overrides:
+        raise ConfigError("mpc_overrides: the inertia model is the scenario's inertia_model")
+    config = from_dict(MpcConfig, scenario.mpc_overrides, "mpc_overrides: ")
+    ticks = config.dt * scenario.control_rate_hz
+    if round(ticks) < 1 or abs(ticks - round(ticks)) > 1e-9:
+        raise ConfigError(f"mpc_overrides: dt {config.dt} s is not a whole number of control ticks")
+    return replace(config, inertia=InertiaModelConfig(model=scenario.inertia_model))
 
 
 def _config(name: str, overrides: dict):

@@ -34,6 +34,7 @@ OVERRIDE_FIELDS = {
     "ik": "cmik_overrides",
     "wbc": "wbc_overrides",
     "landing": "landing_overrides",
+    "mpc": "mpc_overrides",
     "estimator": "estimator_overrides",
     "sim": "sim_overrides",
 }

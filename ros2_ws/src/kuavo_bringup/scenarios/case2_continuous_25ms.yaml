@@ -3,9 +3,12 @@
 # with `./kuavo plan-library --out DIR --extras chained_25ms --only chained_2.0_25ms
 # chained_2.0_after_2.0_25ms chained_1.5_after_2.0_25ms` on a copy of the library, then
 # `./kuavo run case2_continuous_25ms --library DIR`), and the IK's torso following the plan's
-# as in case2_continuous_planned_torso.yaml. Seeds 0-7: the first nine jumps land for 8 of 8
-# (the library's 50 ms chained_2.0 with the same IK: 0 of 8 land the ninth), but the 2.0 -> 2.0
-# relaunch still falls for 6 of 8 (docs/closed_loop.md). Not the default.
+# as in case2_continuous_planned_torso.yaml, and the MPC's swing feet allowed 5 m/s
+# (swing_step 0.05 m per 10 ms knot; its default 3 m/s holds the feet back in the 25 ms plans'
+# faster swing, and they then touch down 4 cm ahead of the CoM where the plan has 23 cm).
+# Seeds 0-7: all twelve jumps without a fall and standing still for 8 of 8, the 2.0 -> 2.0
+# relaunch landing for 8 of 8; the first 2.0 m/s jump still peaks at 38-44 deg (it touches
+# down 19 deg forward), and 10 or 11 of the 12 land (docs/closed_loop.md). Not the default.
 description: "Case 2, continuous, the 2.0 m/s jumps on 25 ms knots: twelve chained forward jumps, 0.5 -> 2.0 m/s and down"
 jumps: [forward_0.5, chained_0.5, chained_0.5, chained_1.0, chained_1.0, chained_1.0,
         chained_1.5, chained_1.5, chained_2.0_25ms, chained_2.0_after_2.0_25ms,
@@ -16,3 +19,4 @@ inertia_model: cdm
 noise: true
 seed: 0
 cmik_overrides: {torso_nominal: planned, k_R: 3.0, stance_feet: held}
+mpc_overrides: {swing_step: 0.05}
