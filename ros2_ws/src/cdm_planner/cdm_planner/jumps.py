@@ -143,12 +143,13 @@ FORWARD = (
 )
 
 
-def _chained(name: str, velocity: float, start_from: str) -> JumpSpec:
+def _chained(name: str, velocity: float, start_from: str, dt: float = 0.05) -> JumpSpec:
     return JumpSpec(
         name,
         takeoff_velocity_x=velocity,
         launch_duration=0.3,
         flight_duration=0.3,
+        dt=dt,
         max_tilt_deg=30.0,
         sagittal=True,
         start_from=start_from,
@@ -172,19 +173,6 @@ CHAINED = (
 LIBRARY = (IN_PLACE, IN_PLACE_HIGH, *IN_PLACE_HIGHER, *FORWARD, *CHAINED)
 
 
-def _chained_25ms(name: str, velocity: float, start_from: str) -> JumpSpec:
-    return JumpSpec(
-        name,
-        takeoff_velocity_x=velocity,
-        launch_duration=0.3,
-        flight_duration=0.3,
-        dt=0.025,
-        max_tilt_deg=30.0,
-        sagittal=True,
-        start_from=start_from,
-    )
-
-
 # The continuous Case 2's 2.0 m/s jumps on 25 ms knots, half Table II's spacing: outside the
 # library (``./kuavo plan-library --out DIR --extras chained_25ms``; the scenario
 # case2_continuous_25ms runs them). On 50 ms knots chained_2.0 took 1963 IPOPT iterations and
@@ -193,9 +181,9 @@ def _chained_25ms(name: str, velocity: float, start_from: str) -> JumpSpec:
 # iterations (its momentum at most 4.0 N·m·s against 9.3, landing upright instead of 18° back)
 # and the 2.0 → 2.0 relaunch from its touchdown in 52 (docs/closed_loop.md).
 CHAINED_25MS = (
-    _chained_25ms("chained_2.0_25ms", 2.0, "forward_1.5"),
-    _chained_25ms("chained_2.0_after_2.0_25ms", 2.0, "chained_2.0_25ms"),
-    _chained_25ms("chained_1.5_after_2.0_25ms", 1.5, "chained_2.0_after_2.0_25ms"),
+    _chained("chained_2.0_25ms", 2.0, "forward_1.5", dt=0.025),
+    _chained("chained_2.0_after_2.0_25ms", 2.0, "chained_2.0_25ms", dt=0.025),
+    _chained("chained_1.5_after_2.0_25ms", 1.5, "chained_2.0_after_2.0_25ms", dt=0.025),
 )
 # Sets of jumps solved only on request, each after the library's own (they may start from them).
 EXTRAS = {"chained_25ms": CHAINED_25MS}
