@@ -131,6 +131,7 @@ def test_the_command_refuses_bad_input_with_the_reason(tmp_path):
     for args, reason in (  # each refused before a run folder exists: --out is never created
         (["case3", "--set-ik", "stance_feet=sometimes"], "stance_feet"),
         (["case3", "--jumps", "no_such_jump"], "no library entry no_such_jump"),
+        (["case2_continuous_25ms"], "--extras chained_25ms on a copy of the library"),
         (["no_such_scenario"], "no scenario"),
         (["case3", "--seeds", "4-2"], "empty seed range"),
         (["case3", "--set", "noise"], "expected FIELD=VALUE"),

@@ -356,7 +356,18 @@ def main(argv: list[str] | None = None) -> int:
         library = TrajectoryLibrary.load(Path(args.library)) if args.library else TrajectoryLibrary.load()
         missing = [name for name in scenario.jumps if name not in library.names]
         if missing:
-            raise ValueError(f"no library entry {', '.join(missing)} in {library.directory}; it has {library.names}")
+            from cdm_planner.jumps import EXTRAS
+
+            sets = sorted({key for key, specs in EXTRAS.items() for spec in specs if spec.name in missing})
+            hint = (
+                f" (solve them with ./kuavo plan-library --out DIR --extras {' '.join(sets)} on a copy of the library,"
+                " then pass --library DIR)"
+                if sets
+                else ""
+            )
+            raise ValueError(
+                f"no library entry {', '.join(missing)} in {library.directory}; it has {library.names}{hint}"
+            )
     except (ValueError, FileNotFoundError, LibraryError) as exc:  # ConfigError is a ValueError
         parser.error(str(exc))
     changed = {f: getattr(scenario, f) for f in OVERRIDE_FIELDS.values() if getattr(scenario, f)}
