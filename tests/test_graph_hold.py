@@ -233,8 +233,11 @@ def test_a_scenarios_overrides_become_the_nodes_parameters_and_bad_ones_are_erro
         sim_overrides={"sole_contact_timeconst": 0.005, "fall_tilt_deg": 50},
         estimator_overrides={"velocity_gate": True},
         cmik_overrides={"stance_feet": "held", "k_rho": 12},
+        mpc_overrides={"swing_step": 0.05, "knots": 80},
     )
     nodes = {n.name: n.overrides for n in jump_graph_nodes(s, Path("/nonexistent"))}
+    assert nodes["mpc_node"]["mpc.swing_step"] == 0.05 and nodes["mpc_node"]["mpc.knots"] == 80
+    assert "mpc.w_com" not in nodes["mpc_node"] and nodes["mpc_node"]["inertia_model"] == "cdm"
     assert nodes["ik_node"]["cmik.stance_feet"] == "held" and nodes["ik_node"]["cmik.k_rho"] == 12.0
     assert isinstance(nodes["ik_node"]["cmik.k_rho"], float) and nodes["ik_node"]["supervised"] is True
     assert nodes["sim_node"]["sole_contact_timeconst"] == 0.005
@@ -261,6 +264,14 @@ def test_a_scenarios_overrides_become_the_nodes_parameters_and_bad_ones_are_erro
     for cmik, message in (({"stance_feets": "held"}, "unknown key"), ({"stance_feet": "hold"}, "stance_feet")):
         with pytest.raises(ConfigError, match=message):
             JumpGraphScenario(cmik_overrides=cmik)
+    for mpc, message in (
+        ({"swing_stp": 0.05}, "unknown key"),
+        ({"swing_step": 0.0}, "swing_step must be finite and positive"),
+        ({"inertia": {"model": "srbm"}}, "the scenario's inertia_model"),
+        ({"dt": 0.02}, "mpc_node's period"),
+    ):
+        with pytest.raises(ConfigError, match=message):
+            JumpGraphScenario(mpc_overrides=mpc)
 
 
 def test_the_overrides_reach_the_running_nodes(tmp_path):

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from cdm_mpc.problem import MpcConfig
 from kuavo_description.typed_config import dotted, flatten
 from kuavo_sim_bridge.config import SimConfig
 from kuavo_sim_bridge.estimator import EstimatorConfig
@@ -22,6 +23,7 @@ NODES = [  # (package, node, config, parameter prefix), as each node calls decla
     ("momentum_ik", "ik_node", CmikConfig, "cmik."),
     ("momentum_ik", "ik_node", LandingGains, "landing."),
     ("momentum_ik", "wbc_node", WbcConfig, "wbc."),
+    ("cdm_mpc", "mpc_node", MpcConfig, "mpc."),
     ("kuavo_sim_bridge", "estimator_node", EstimatorConfig, ""),
     ("kuavo_sim_bridge", "sim_node", SimConfig, ""),
 ]

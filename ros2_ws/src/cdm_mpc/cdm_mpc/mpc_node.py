@@ -27,6 +27,7 @@ t, stance, r, rd, h, L, rho, f.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -44,7 +45,15 @@ from cdm_mpc.state_adapter import StateAdapter
 from cdm_planner import phase_codec, reference_codec
 from cdm_planner.kinodynamic import Trajectory
 from kuavo_description.model import load_kuavo
-from kuavo_description.ros_common import LATCHED_QOS, STREAM_QOS, GraphNode, ReasonLog, diagnostic, run_node
+from kuavo_description.ros_common import (
+    LATCHED_QOS,
+    STREAM_QOS,
+    GraphNode,
+    ReasonLog,
+    declare_config,
+    diagnostic,
+    run_node,
+)
 from kuavo_description.state_codec import PendingTicks, configuration, seconds, stamp_ns
 
 MAX_PENDING = 200
@@ -67,7 +76,10 @@ class MpcNode(GraphNode):
         self.supervised = bool(self.declare_parameter("supervised", False, ro).value)
         if not (math.isfinite(self.deadline) and self.deadline >= 0.0):
             raise ValueError(f"deadline must be >= 0 s (0: none), got {self.deadline}")
-        self.config = MpcConfig(inertia=InertiaModelConfig(model=model))
+        # Eq. (17)'s limits and weights as mpc.* parameters; the inertia model is inertia_model.
+        self.config = replace(
+            declare_config(self, MpcConfig, "mpc.", exclude=("inertia",)), inertia=InertiaModelConfig(model=model)
+        )
         if abs(self.period - self.config.dt) > 1e-12:
             raise ValueError(f"period must equal the MPC knot spacing {self.config.dt} s, got {self.period}")
         self.kuavo = load_kuavo()

@@ -129,6 +129,14 @@ def graph_main(argv: list[str]) -> int:
         help="a CmikConfig field for ik_node's cmik.* parameters (e.g. stance_feet=held), as a scenario's "
         "cmik_overrides; repeatable",
     )
+    parser.add_argument(
+        "--set-mpc",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="an MpcConfig field for mpc_node's mpc.* parameters (e.g. swing_step=0.05), as a scenario's "
+        "mpc_overrides; repeatable",
+    )
     parser.add_argument("--no-record", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
@@ -148,6 +156,7 @@ def graph_main(argv: list[str]) -> int:
         }
         if args.jumps is not None:
             overrides["cmik_overrides"] = parse_assignments(args.set_ik)
+            overrides["mpc_overrides"] = parse_assignments(args.set_mpc)
             scenario = JumpGraphScenario(
                 velocities=tuple(args.jumps),
                 apex_rise=args.apex_rise,
@@ -161,8 +170,8 @@ def graph_main(argv: list[str]) -> int:
                 **overrides,
             )
         else:
-            if args.set_ik:
-                raise ValueError("--set-ik needs a jumping graph (--jumps): the hold graph's IK has no plan")
+            if args.set_ik or args.set_mpc:
+                raise ValueError("--set-ik and --set-mpc need a jumping graph (--jumps): the hold graph has no plan")
             scenario = HoldScenario(
                 duration=args.duration,
                 mode=args.mode,

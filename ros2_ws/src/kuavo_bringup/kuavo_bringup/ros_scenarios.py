@@ -28,7 +28,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from kuavo_bringup.ros_graph import Graph, GraphError, NodeSpec, TopicExpectation
 from kuavo_bringup.stand_loop import sim_config
-from kuavo_description.typed_config import dotted, flatten, from_dict
+from kuavo_description.typed_config import ConfigError, dotted, flatten, from_dict
 from kuavo_sim_bridge.estimator import EstimatorConfig
 
 SIM_TOPICS = (
@@ -99,6 +99,24 @@ def ik_override_params(cmik_overrides: dict) -> dict:
 
     cmik = flatten(from_dict(CmikConfig, cmik_overrides, "cmik_overrides: "))
     return {f"cmik.{k}": cmik[k] for k in dotted(cmik_overrides)}
+
+
+def mpc_override_params(mpc_overrides: dict) -> dict:
+    """mpc_node's ``mpc.*`` parameters for ``mpc_overrides`` (MpcConfig fields but the inertia
+    model, mpc_node's ``inertia_model``), as the in-process loop takes them
+    (:func:`kuavo_bringup.jump_loop.mpc_config`).
+
+    Raises:
+        ConfigError: an unknown field, the inertia model, or a value MpcConfig rejects.
+    """
+    from cdm_mpc.problem import MpcConfig
+
+    if "inertia" in mpc_overrides:
+        raise ConfigError("mpc_overrides: the inertia model is the scenario's inertia_model")
+    mpc = flatten(from_dict(MpcConfig, mpc_overrides, "mpc_overrides: "))
+    if mpc["dt"] != MpcConfig().dt:
+        raise ConfigError(f"mpc_overrides: dt is mpc_node's period in the graph ({MpcConfig().dt} s), got {mpc['dt']}")
+    return {f"mpc.{k}": mpc[k] for k in dotted(mpc_overrides)}
 
 
 @dataclass(frozen=True)
@@ -396,6 +414,8 @@ class JumpGraphScenario:
         estimator_overrides: fields of the estimator node's EstimatorConfig (e.g. ``velocity_gate``).
         cmik_overrides: fields of ik_node's CmikConfig (its ``cmik.*`` parameters, e.g.
             ``stance_feet``), as :attr:`kuavo_bringup.jump_loop.JumpScenario.cmik_overrides`.
+        mpc_overrides: fields of mpc_node's MpcConfig (its ``mpc.*`` parameters, e.g.
+            ``swing_step``), as :attr:`kuavo_bringup.jump_loop.JumpScenario.mpc_overrides`.
 
     Raises:
         ConfigError: an override the in-process loop would reject (unknown field, wrong type,
@@ -419,10 +439,12 @@ class JumpGraphScenario:
     sim_overrides: dict = field(default_factory=dict)
     estimator_overrides: dict = field(default_factory=dict)
     cmik_overrides: dict = field(default_factory=dict)
+    mpc_overrides: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         override_params(self)
         ik_override_params(self.cmik_overrides)
+        mpc_override_params(self.mpc_overrides)
 
     @property
     def duration(self) -> float:
@@ -502,7 +524,12 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
             },
         ),
         NodeSpec("supervisor_node", "cdm_planner", "supervisor_node"),
-        NodeSpec("mpc_node", "cdm_mpc", "mpc_node", overrides={"supervised": True, "inertia_model": s.inertia_model}),
+        NodeSpec(
+            "mpc_node",
+            "cdm_mpc",
+            "mpc_node",
+            overrides={"supervised": True, "inertia_model": s.inertia_model, **mpc_override_params(s.mpc_overrides)},
+        ),
         NodeSpec(
             "ik_node",
             "momentum_ik",

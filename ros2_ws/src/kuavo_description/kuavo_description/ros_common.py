@@ -70,13 +70,19 @@ class GraphNode(Node):
         return super().create_subscription(*args, event_callbacks=quiet, **kwargs)
 
 
-def declare_config(node: Node, cls: type[T], prefix: str = "") -> T:
+def declare_config(node: Node, cls: type[T], prefix: str = "", exclude: tuple[str, ...] = ()) -> T:
     """Declare one parameter per (nested) field of ``cls`` and build the config from their values.
 
     A value of the wrong type or out of range raises :class:`ConfigError` naming the parameter.
-    Names are ``prefix + field`` with nested dataclasses dotted (``noise.gyro``).
+    Names are ``prefix + field`` with nested dataclasses dotted (``noise.gyro``). The fields
+    named in ``exclude`` (and everything under them) get no parameter and keep their defaults:
+    the node sets them from parameters of its own.
     """
-    defaults = flatten(cls())
+    defaults = {
+        name: value
+        for name, value in flatten(cls()).items()
+        if not any(name == f or name.startswith(f + ".") for f in exclude)
+    }
     for name, default in defaults.items():
         node.declare_parameter(
             prefix + name, default, ParameterDescriptor(description=_field_doc(cls, name), read_only=True)
