@@ -306,6 +306,8 @@ def test_kuavo_graph_rejects_a_bad_override_before_starting_anything(capsys):
         (["--set-sim", "sole_contact_timeconst"], "expected FIELD=VALUE"),
         (["--jumps", "0", "--set-ik", "stance_feet=hold"], "stance_feet"),
         (["--set-ik", "stance_feet=held"], "--set-ik needs a jumping graph"),
+        (["--set-mpc", "swing_step=0.05"], "--set-mpc needs a jumping graph"),
+        (["--jumps", "0", "--set-mpc", "swing_step=-1"], "swing_step must be finite and positive"),
     ):
         with pytest.raises(SystemExit) as e:
             graph_main(argv)

@@ -170,8 +170,9 @@ def graph_main(argv: list[str]) -> int:
                 **overrides,
             )
         else:
-            if args.set_ik or args.set_mpc:
-                raise ValueError("--set-ik and --set-mpc need a jumping graph (--jumps): the hold graph has no plan")
+            for flag, given in (("--set-ik", args.set_ik), ("--set-mpc", args.set_mpc)):
+                if given:
+                    raise ValueError(f"{flag} needs a jumping graph (--jumps): the hold graph has no plan")
             scenario = HoldScenario(
                 duration=args.duration,
                 mode=args.mode,
