@@ -27,14 +27,8 @@ import numpy as np
 
 from cdm_mpc.inertia_model import CentroidalInertiaModel
 from cdm_mpc.problem import MpcConfig, MpcInputError, MpcReference
-from cdm_planner.kinodynamic import Trajectory
+from cdm_planner.kinodynamic import Trajectory, interpolate_knots
 from kuavo_description.model import interpolate_quaternions
-
-
-def _interpolate(t: np.ndarray, knots_t: np.ndarray, values: np.ndarray) -> np.ndarray:
-    flat = values.reshape(len(knots_t), -1)
-    out = np.column_stack([np.interp(t, knots_t, flat[:, j]) for j in range(flat.shape[1])])
-    return out.reshape((len(t), *values.shape[1:]))
 
 
 class PlanReference:
@@ -57,10 +51,10 @@ class PlanReference:
         t = np.arange(0.0, plan.t[-1] + 0.5 * dt, dt)
         interval = np.clip(np.floor(t / plan.spec.dt + 1e-9).astype(int), 0, len(plan.t) - 1)
         self.t = t
-        self.r = _interpolate(t, plan.t, plan.r)
-        self.rd = _interpolate(t, plan.t, plan.rd)
-        self.h = _interpolate(t, plan.t, plan.h)
-        self.rho = _interpolate(t, plan.t, plan.rho)
+        self.r = interpolate_knots(t, plan.t, plan.r)
+        self.rd = interpolate_knots(t, plan.t, plan.rd)
+        self.h = interpolate_knots(t, plan.t, plan.h)
+        self.rho = interpolate_knots(t, plan.t, plan.rho)
         self.quat_WB = interpolate_quaternions(t, plan.t, plan.q[:, 3:7])
         self.f = plan.f[interval]  # the planner's forces are piecewise constant over its intervals
         ends = np.minimum(interval + 1, len(plan.t) - 1)

@@ -215,17 +215,20 @@ def chained_guess(
 _KNOT_ARRAYS = ("q", "v", "r", "rd", "rdd", "h", "hd", "rho", "beta", "f")
 
 
+def interpolate_knots(t: np.ndarray, knots_t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values`` (K, ...) given at the times ``knots_t`` (K,) at the times ``t`` (n,): linear
+    per element, held at either end; the result is (n, ...)."""
+    flat = values.reshape(len(knots_t), -1)
+    out = np.column_stack([np.interp(t, knots_t, flat[:, j]) for j in range(flat.shape[1])])
+    return out.reshape((len(t), *values.shape[1:]))
+
+
 def resample(trajectory: Trajectory, times: np.ndarray) -> dict[str, np.ndarray]:
     """The knot arrays of ``trajectory`` at ``times`` [s] (its own clock, held at either end):
     linear between knots, the base quaternion slerped (kept unit). A guess on another knot
     spacing, not a solution: the samples satisfy none of the NLP's constraints exactly."""
-    times = np.clip(np.asarray(times, dtype=float), trajectory.t[0], trajectory.t[-1])
-    out = {}
-    for name in _KNOT_ARRAYS:
-        values = getattr(trajectory, name)
-        flat = values.reshape(len(trajectory.t), -1)
-        columns = [np.interp(times, trajectory.t, flat[:, j]) for j in range(flat.shape[1])]
-        out[name] = np.stack(columns, axis=1).reshape((len(times), *values.shape[1:]))
+    times = np.asarray(times, dtype=float)
+    out = {name: interpolate_knots(times, trajectory.t, getattr(trajectory, name)) for name in _KNOT_ARRAYS}
     out["q"][:, 3:7] = interpolate_quaternions(times, trajectory.t, trajectory.q[:, 3:7])
     return out
 

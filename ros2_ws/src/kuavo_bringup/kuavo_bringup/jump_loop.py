@@ -388,6 +388,20 @@ def check_scenario(scenario: JumpScenario) -> None:
     sim_config(s.control_rate_hz, s.physics_rate_hz, s.seed, s.noise, s.sim_overrides)
 
 
+def mpc_overrides_config(mpc_overrides: dict) -> MpcConfig:
+    """``mpc_overrides`` (MpcConfig fields but the inertia model, a scenario field of its own)
+    over the defaults: what the in-process loop and the graph's mpc_node both take.
+
+    Raises:
+        kuavo_description.typed_config.ConfigError: a bad field or value.
+    """
+    from kuavo_description.typed_config import ConfigError
+
+    if "inertia" in mpc_overrides:
+        raise ConfigError("mpc_overrides: the inertia model is the scenario's inertia_model")
+    return from_dict(MpcConfig, mpc_overrides, "mpc_overrides: ")
+
+
 def mpc_config(scenario: JumpScenario) -> MpcConfig:
     """The MPC's configuration of ``scenario``: its ``mpc_overrides`` over the defaults, with its
     ``inertia_model``.
@@ -397,9 +411,7 @@ def mpc_config(scenario: JumpScenario) -> MpcConfig:
     """
     from kuavo_description.typed_config import ConfigError
 
-    if "inertia" in scenario.mpc_overrides:
-        raise ConfigError("mpc_overrides: the inertia model is the scenario's inertia_model")
-    config = from_dict(MpcConfig, scenario.mpc_overrides, "mpc_overrides: ")
+    config = mpc_overrides_config(scenario.mpc_overrides)
     ticks = config.dt * scenario.control_rate_hz
     if round(ticks) < 1 or abs(ticks - round(ticks)) > 1e-9:
         raise ConfigError(f"mpc_overrides: dt {config.dt} s is not a whole number of control ticks")

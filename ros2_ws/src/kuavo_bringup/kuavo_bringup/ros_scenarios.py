@@ -110,10 +110,9 @@ def mpc_override_params(mpc_overrides: dict) -> dict:
         ConfigError: an unknown field, the inertia model, or a value MpcConfig rejects.
     """
     from cdm_mpc.problem import MpcConfig
+    from kuavo_bringup.jump_loop import mpc_overrides_config
 
-    if "inertia" in mpc_overrides:
-        raise ConfigError("mpc_overrides: the inertia model is the scenario's inertia_model")
-    mpc = flatten(from_dict(MpcConfig, mpc_overrides, "mpc_overrides: "))
+    mpc = flatten(mpc_overrides_config(mpc_overrides))
     if mpc["dt"] != MpcConfig().dt:
         raise ConfigError(f"mpc_overrides: dt is mpc_node's period in the graph ({MpcConfig().dt} s), got {mpc['dt']}")
     return {f"mpc.{k}": mpc[k] for k in dotted(mpc_overrides)}
