@@ -4,7 +4,8 @@ planner_node with ``chain_jumps``: 0.5 m/s from standing, then 0.5 and 1.0 m/s, 
 commanded while the jump before it executes (lockstep, sensor noise on, seed 0). Asserted:
 the later plans are chained re-solves that start at the planned touchdown of the plan before
 them; the supervisor starts each at the measured touchdown; all three land without a stop
-between them; and the in-process loop given the same plans gives the same trace.
+between them; and the in-process loop given the same plans gives the same trace. And the same
+of a library directory's 25 ms jumps, kept jumping from its chained entries (``--library``).
 """
 
 import itertools
@@ -88,3 +89,58 @@ def test_the_in_process_loop_on_the_same_plans_lands_the_same_way(run, tmp_path)
     for g, p in zip(result.graph, result.in_process, strict=True):
         assert g["landed"] and p["landed"]
         assert g["takeoff"] == p["takeoff"] and g["touchdown"] == p["touchdown"], (g, p)
+
+
+@pytest.fixture(scope="module")
+def run_25ms(library_25ms, tmp_path_factory):
+    """1.5 m/s from standing, then 2.0, 2.0, 1.5 and 1.0 m/s kept jumping from the library's
+    chained entries, in a library directory holding the 25 ms jumps, with the IK and MPC
+    settings of ``scenarios/case2_continuous_25ms.yaml``."""
+    from kuavo_bringup.scenarios import load_scenario
+
+    loop = load_scenario("case2_continuous_25ms").scenario
+    scenario = JumpGraphScenario(
+        velocities=(1.5, 2.0, 2.0, 1.5, 1.0),
+        keep=True,
+        chained_plans="library",
+        library=str(library_25ms.directory),
+        noise=True,
+        seed=0,
+        cmik_overrides=loop.cmik_overrides,
+        mpc_overrides=loop.mpc_overrides,
+    )
+    return loop, run_jump_graph(scenario, tmp_path_factory.mktemp("chain_25ms_graph"))
+
+
+def test_a_library_directory_s_25_ms_jumps_chain_through_the_graph_as_in_process(run_25ms, tmp_path):
+    """``./kuavo graph --library DIR``: the planner takes the directory's chained entries, the
+    25 ms ones where they tie with a 50 ms one (``chained_2.0_25ms`` and ``chained_2.0`` both
+    start from ``forward_1.5``), and then, by start speed, the 25 ms relaunch and step down: the
+    chain ``case2_continuous_25ms`` names. ik_node and mpc_node take the scenario's overrides
+    as parameters, and the in-process loop on the graph's plans with the same overrides gives
+    the same trace bit for bit. Measured (seed 0): no fall, the first 2.0 m/s jump at 43.8°
+    (the README's open point), the others landing at 14.4–28.5°."""
+    loop, run = run_25ms
+    assert run.exit_codes == {n: 0 for n in run.exit_codes}, run.output
+    assert not run.sim_summary["fallen"] and run.sim_summary["timeouts"] == 0, run.sim_summary
+    plans = plans_from_bag(run.bag)
+    names = [name for name, _, _ in plans]
+    assert names == [
+        "forward_1.500",
+        "chained_2.0_25ms",
+        "chained_2.0_after_2.0_25ms",
+        "chained_1.5_after_2.0_25ms",
+        "chained_1.0",
+    ]
+    assert [plan.spec.dt for _, plan, _ in plans] == [0.05, 0.025, 0.025, 0.025, 0.05]
+    twin = JumpScenario(
+        rest=0.8, noise=True, seed=0, cmik_overrides=loop.cmik_overrides, mpc_overrides=loop.mpc_overrides
+    )
+    result = run_in_process_twin(run.bag, tmp_path / "in_process", twin)
+    print("\n" + json.dumps(result.to_dict()["windows"]))
+    for name, window in result.windows.items():
+        assert window.com == 0.0 and window.joints == 0.0, (name, window)
+    assert result.first_difference is None, result.first_difference
+    landed = [j["landed"] for j in result.graph]
+    assert landed == [j["landed"] for j in result.in_process]
+    assert len(landed) == 5 and landed[2:] == [True, True, True], result.graph

@@ -308,6 +308,8 @@ def test_kuavo_graph_rejects_a_bad_override_before_starting_anything(capsys):
         (["--set-ik", "stance_feet=held"], "--set-ik needs a jumping graph"),
         (["--set-mpc", "swing_step=0.05"], "--set-mpc needs a jumping graph"),
         (["--jumps", "0", "--set-mpc", "swing_step=-1"], "swing_step must be finite and positive"),
+        (["--library", "/nonexistent"], "--library needs a jumping graph"),
+        (["--jumps", "0.5", "--library", "/nonexistent"], "no trajectory library at /nonexistent"),
     ):
         with pytest.raises(SystemExit) as e:
             graph_main(argv)

@@ -250,22 +250,6 @@ def test_case2_continuous_with_the_planned_torso_takes_off_at_the_plans_pitch(ca
     assert np.mean(np.abs(errors["level"])) > 8.0 and max(errors["level"]) < 0.0, errors
 
 
-@pytest.fixture(scope="module")
-def library_25ms(tmp_path_factory):
-    """A copy of the library with ``cdm_planner.jumps.CHAINED_25MS`` solved into it (what
-    ``./kuavo plan-library --out DIR --extras chained_25ms --only …`` does; ≈ 3 min)."""
-    import shutil
-
-    from cdm_planner.jumps import CHAINED_25MS, LIBRARY
-    from cdm_planner.library import TrajectoryLibrary, generate, source_library_dir
-
-    directory = tmp_path_factory.mktemp("library_25ms") / "library"
-    shutil.copytree(source_library_dir(), directory)
-    names = tuple(s.name for s in CHAINED_25MS)
-    generate(LIBRARY + CHAINED_25MS, directory, plots=False, log=lambda _: None, only=names)
-    return TrajectoryLibrary.load(directory)
-
-
 def test_case2_continuous_with_its_2_0_m_per_s_jumps_on_25_ms_knots_comes_through_all_twelve(library_25ms):
     """``scenarios/case2_continuous_25ms.yaml``: the 2.0 m/s relaunches planned on 25 ms knots
     (half Table II's), the IK's torso following the plan's, the MPC's swing feet allowed 5 m/s

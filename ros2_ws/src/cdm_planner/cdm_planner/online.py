@@ -259,7 +259,7 @@ class OnlinePlanner:
         the real-time counterpart of :meth:`plan_chained` (no IPOPT, so no solve time).
 
         The entry is the one :meth:`plan_chained` would take as its schedule and seed (nearest
-        in takeoff velocity, ties by start velocity), so the jump's velocity is that stored
+        in takeoff velocity, ties by start velocity, then by the finer knots), so the jump's velocity is that stored
         entry's, not the command's. It is moved on the ground, in ``before``'s jump frame, so
         that its feet at knot 0 are centred where ``before``'s are at its touchdown knot, the
         placement the in-process loop gives a chained library entry: after the entry it was
@@ -296,11 +296,16 @@ class OnlinePlanner:
         def start_speed(entry: LibraryEntry) -> float:  # the CoM's forward velocity at knot 0
             return float(self.library.trajectory(entry.spec.name).rd[0, 0])
 
+        # Velocity, then start speed; then the finer knots: two entries solved for the same
+        # velocity from the same touchdown (chained_2.0 and chained_2.0_25ms, both from
+        # forward_1.5) differ only in their discretisation, and the finer one is the closer to
+        # the continuous problem. Then the order listed.
         return min(
             chained,
             key=lambda e: (
                 round(abs(e.spec.takeoff_velocity_x - velocity_x), 9),
-                abs(start_speed(e) - start_com_velocity_x),
+                round(abs(start_speed(e) - start_com_velocity_x), 9),
+                e.spec.dt,
             ),
         )
 

@@ -40,7 +40,10 @@ Commands while busy (documented policy):
   (:meth:`OnlinePlanner.plan_chained`, 2–5 s here: in real time only a command early in a
   jump is solved before its touchdown); ``library`` takes the library's chained entry of
   the nearest velocity as it is (:meth:`OnlinePlanner.library_chained`, no solve: real-time
-  continuous jumping, at the library's velocities).
+  continuous jumping, at the library's velocities). Either way the entry is the nearest in
+  velocity, then in start speed to the touchdown it follows, then the finer knots: with
+  ``library_dir`` pointing at a library holding ``jumps.CHAINED_25MS``, the 2.0 m/s jumps
+  are those on 25 ms knots.
 """
 
 from __future__ import annotations

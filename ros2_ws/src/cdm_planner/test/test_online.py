@@ -244,6 +244,35 @@ def test_a_library_chained_jump_is_the_stored_entry_on_the_touchdown_feet(online
         online.library_chained(1.0, dataclasses.replace(entry, stance=np.ones_like(entry.stance)))
 
 
+class FinerTwin(TrajectoryLibrary):
+    """The source library and one more chained entry, ``chained_2.0`` again on 25 ms knots
+    (its stored arrays stand in for the solution: only the choice is tested)."""
+
+    TWIN = "chained_2.0_fine"
+
+    def __init__(self, first: bool) -> None:
+        lib = TrajectoryLibrary.load(source_library_dir())
+        original = lib.entry("chained_2.0")
+        twin = dataclasses.replace(original, spec=dataclasses.replace(original.spec, name=self.TWIN, dt=0.025))
+        entries = (twin, *lib.entries) if first else (*lib.entries, twin)
+        super().__init__(lib.directory, entries, lib.index)
+
+    def trajectory(self, name: str):
+        return super().trajectory("chained_2.0" if name == self.TWIN else name)
+
+
+@pytest.mark.parametrize("first", [True, False])
+def test_a_tie_in_velocity_and_start_speed_goes_to_the_finer_knots(first):
+    """``chained_2.0`` and a twin on 25 ms knots both start from ``forward_1.5``'s touchdown:
+    the twin is taken wherever it is listed; the rest of the chain is unchanged."""
+    lib = FinerTwin(first)
+    online = OnlinePlanner(lib)
+    after = online.library_chained(2.0, lib.trajectory("forward_1.5"))
+    assert after.stats["library_entry"] == FinerTwin.TWIN
+    assert online.library_chained(1.5, lib.trajectory("forward_1.5")).stats["library_entry"] == "chained_1.5"
+    assert online.library_chained(1.5, lib.trajectory("chained_2.0")).spec.name == "chained_1.5_after_2.0"
+
+
 class SeedFails:
     """A planner stand-in for chained solves: the first seed (or every seed) fails."""
 

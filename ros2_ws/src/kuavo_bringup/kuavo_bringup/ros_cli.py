@@ -27,6 +27,7 @@ import rclpy
 from geometry_msgs.msg import Twist, WrenchStamped
 from std_srvs.srv import SetBool, Trigger
 
+from cdm_planner.library import LibraryError
 from kuavo_bringup.ros_scenarios import (
     DisturbanceSpec,
     HoldScenario,
@@ -107,6 +108,13 @@ def graph_main(argv: list[str]) -> int:
         help="jumping graph: re-solve each chained jump, or take the library's stored chained entry",
     )
     parser.add_argument(
+        "--library",
+        default=None,
+        metavar="DIR",
+        help="jumping graph: the planner's trajectory library (e.g. from ./kuavo plan-library --out DIR "
+        "--extras chained_25ms); default: the installed one",
+    )
+    parser.add_argument(
         "--set-sim",
         action="append",
         default=[],
@@ -163,6 +171,7 @@ def graph_main(argv: list[str]) -> int:
                 chain=args.chain,
                 keep=args.keep,
                 chained_plans=args.chained_plans,
+                library=args.library,
                 seed=args.seed,
                 noise=args.noise,
                 control_rate_hz=args.control_rate,
@@ -170,7 +179,7 @@ def graph_main(argv: list[str]) -> int:
                 **overrides,
             )
         else:
-            for flag, given in (("--set-ik", args.set_ik), ("--set-mpc", args.set_mpc)):
+            for flag, given in (("--set-ik", args.set_ik), ("--set-mpc", args.set_mpc), ("--library", args.library)):
                 if given:
                     raise ValueError(f"{flag} needs a jumping graph (--jumps): the hold graph has no plan")
             scenario = HoldScenario(
@@ -183,7 +192,7 @@ def graph_main(argv: list[str]) -> int:
                 controller=args.controller,
                 **overrides,
             )
-    except ValueError as e:
+    except (ValueError, LibraryError) as e:
         parser.error(str(e))
     if isinstance(scenario, JumpGraphScenario):
         result = run_jump_graph(scenario, out, log=sys.stdout, quiet=False, plan_timeout=args.plan_timeout)

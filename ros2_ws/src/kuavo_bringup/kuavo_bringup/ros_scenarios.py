@@ -401,6 +401,9 @@ class JumpGraphScenario:
             are queued from standing, forward ones chained as with ``chain``).
         chained_plans: the planner's ``chained_plans`` ("solve": re-solve each chained jump;
             "library": the stored chained entries, no solve).
+        library: the planner's ``library_dir``, a trajectory library directory (e.g. one
+            ``./kuavo plan-library --out DIR --extras chained_25ms`` wrote; None: the installed
+            one). Checked when the scenario is made, so a bad one fails before any process starts.
         start: the first jump's plan start (sim time) [s] (the planner's ``start_delay`` after tick 0).
         rest: standing time after the last plan before the sim stops [s].
         horizon: the plan's duration [s] (the library's jumps: 2.0 s).
@@ -426,6 +429,7 @@ class JumpGraphScenario:
     chain: bool = False
     keep: bool = False
     chained_plans: str = "solve"
+    library: str | None = None
     start: float = 0.5
     rest: float = 0.8
     horizon: float = 2.0
@@ -444,6 +448,17 @@ class JumpGraphScenario:
         override_params(self)
         ik_override_params(self.cmik_overrides)
         mpc_override_params(self.mpc_overrides)
+        self.library_specs()  # raises LibraryError for a directory that is not a usable library
+
+    def library_specs(self) -> tuple:
+        """The jump specs of the planner's library (:attr:`library`, else the installed one's
+        :data:`cdm_planner.jumps.LIBRARY`)."""
+        from cdm_planner.jumps import LIBRARY
+        from cdm_planner.library import TrajectoryLibrary
+
+        if self.library is None:
+            return LIBRARY
+        return tuple(e.spec for e in TrajectoryLibrary.load(Path(self.library)).entries)
 
     @property
     def duration(self) -> float:
@@ -452,16 +467,17 @@ class JumpGraphScenario:
         A jump from standing starts when the plan before it ends (``horizon``); a chained one
         (``chain`` or ``keep``: every forward jump after the first) starts at the planned
         touchdown of the jump before it, its launch + flight after that jump's start, from the
-        schedule the planner takes for it (among :data:`cdm_planner.jumps.LIBRARY`'s entries:
+        schedule the planner takes for it (among :meth:`library_specs`:
         :func:`cdm_planner.online.command_spec` from standing, the chained entry nearest in
         velocity after a landing). The supervisor
         starts it at the measured touchdown instead, tens of ms either way; ``rest`` covers that.
         """
         v = self.velocities
         chained = [(self.chain or self.keep) and i > 0 and v[i] > 0.0 for i in range(len(v))]
+        specs = self.library_specs()
         t = self.start
         for i in range(len(v) - 1):
-            t += _touchdown_offset(v[i], chained[i], self.rise_for(v[i])) if chained[i + 1] else self.horizon
+            t += _touchdown_offset(specs, v[i], chained[i], self.rise_for(v[i])) if chained[i + 1] else self.horizon
         return t + self.horizon + self.rest
 
     def rise_for(self, velocity: float) -> float:
@@ -469,20 +485,19 @@ class JumpGraphScenario:
         return float(self.apex_rise) if velocity == 0.0 else 0.0
 
 
-def _touchdown_offset(velocity: float, chained: bool, apex_rise: float) -> float:
-    """Launch + flight [s] of the library schedule a jump at ``velocity`` [m/s] takes: a chained
-    jump's if ``chained``, else the jump from standing the planner makes of the command
-    (``apex_rise``: its linear.z)."""
-    from cdm_planner.jumps import LIBRARY
+def _touchdown_offset(specs: tuple, velocity: float, chained: bool, apex_rise: float) -> float:
+    """Launch + flight [s] of the library schedule a jump at ``velocity`` [m/s] takes, among
+    ``specs``: a chained jump's if ``chained``, else the jump from standing the planner makes
+    of the command (``apex_rise``: its linear.z)."""
     from cdm_planner.online import command_spec
 
     if chained:
         spec = min(
-            (spec for spec in LIBRARY if spec.start_from is not None),
+            (spec for spec in specs if spec.start_from is not None),
             key=lambda spec: abs(spec.takeoff_velocity_x - velocity),
         )
     else:
-        spec = command_spec(LIBRARY, velocity, apex_rise=apex_rise)
+        spec = command_spec(specs, velocity, apex_rise=apex_rise)
     return spec.launch_duration + spec.flight_duration
 
 
@@ -520,6 +535,7 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
                 "chain_jumps": s.chain,
                 "keep_jumping": s.keep,
                 "chained_plans": s.chained_plans,
+                "library_dir": str(Path(s.library).resolve()) if s.library else "",
             },
         ),
         NodeSpec("supervisor_node", "cdm_planner", "supervisor_node"),
