@@ -33,6 +33,11 @@ class JumpSpec:
             reversing to 0 in the last launch interval, which the robot does not follow (its
             feet creep back in the launch, and at 0.26 m its hips saturate in the last 4 ms:
             docs/closed_loop.md).
+        joint_margin: the joints stay this far inside the URDF's range [rad] (0: the range
+            itself). Not in the paper; a margin for the controllers' feedback, as
+            ``PlannerConfig.torque_fraction``. The library's forward plans crouch their knees
+            onto the −2.094 rad stop, and the robot, a centimetre or two deeper than planned,
+            hits MuJoCo's joint limit (docs/closed_loop.md).
         sagittal: keep the motion in the sagittal plane: the base on y = 0 without roll or
             yaw, the legs mirror images (equal joint angles: the right hip's yaw and roll axes
             are mirrored).
@@ -55,6 +60,7 @@ class JumpSpec:
     dt: float = 0.05
     max_tilt_deg: float | None = None
     max_angular_momentum: float | None = None
+    joint_margin: float = 0.0
     sagittal: bool = False
     start_from: str | None = None
 
@@ -72,6 +78,8 @@ class JumpSpec:
             raise ValueError(
                 f"jump {self.name}: max_angular_momentum must be positive and finite, got {self.max_angular_momentum}"
             )
+        if not 0.0 <= self.joint_margin < 0.5:
+            raise ValueError(f"jump {self.name}: joint_margin must be in [0, 0.5) rad, got {self.joint_margin}")
         if self.launch_duration + self.flight_duration >= self.horizon:
             raise ValueError(f"jump {self.name}: launch + flight must leave time to land within the horizon")
 

@@ -302,7 +302,8 @@ class KinodynamicPlanner:
 
     def _key(self, spec: JumpSpec, mode: str) -> tuple:
         schedule = (spec.n_intervals, spec.dt, tuple(spec.stance().tolist()), spec.takeoff_knot)
-        return (*schedule, spec.apex_rise is None, spec.max_tilt_deg, spec.max_angular_momentum, spec.sagittal, mode)
+        bounds = (spec.max_tilt_deg, spec.max_angular_momentum, spec.joint_margin)
+        return (*schedule, spec.apex_rise is None, *bounds, spec.sagittal, mode)
 
     def _problem(self, spec: JumpSpec, mode: str) -> _Problem:
         key = self._key(spec, mode)
@@ -365,7 +366,8 @@ class KinodynamicPlanner:
                         opti.subject_to(rho[i] == prev)  # (5d) no sliding
                     else:
                         opti.subject_to(ca.sumsqr(rho[i] - prev) <= c.swing_step**2)  # (5d)
-            opti.subject_to(opti.bounded(kuavo.position_lower, q[joints], kuavo.position_upper))
+            margin = spec.joint_margin
+            opti.subject_to(opti.bounded(kuavo.position_lower + margin, q[joints], kuavo.position_upper - margin))
             if spec.max_tilt_deg is not None:
                 opti.subject_to(q[3] ** 2 + q[4] ** 2 <= math.sin(math.radians(spec.max_tilt_deg) / 2) ** 2)
             if spec.max_angular_momentum is not None:

@@ -38,7 +38,7 @@ class Verification:
         beta_negative: max (−β) (6d) [N].
         force_limit: max |f| − f_max (6e) [N].
         xi_margin: ξ_min − min ‖r − ρ‖ (5e) [m].
-        joint_limit: worst joint-limit violation [rad].
+        joint_limit: worst violation of the joint range less the spec's ``joint_margin`` [rad].
         torque_ratio: max |τ| / τ_max over joints and knots (Pinocchio inverse dynamics).
         quaternion_norm: max | ‖quat‖ − 1 |.
         tilt: the torso's largest tilt from vertical, acos R_zz with Pinocchio's rotation [deg]
@@ -104,7 +104,8 @@ def verify(trajectory: Trajectory, kuavo: KuavoModel, config: PlannerConfig) -> 
     friction = (np.abs(tr.f[..., 0]) + np.abs(tr.f[..., 1]) - config.friction * tr.f[..., 2]).max()
     xi = np.linalg.norm(tr.r[:, None, :] - tr.rho, axis=2)
     joints = tr.q[:, kuavo.pin_q_index]
-    joint_limit = max((kuavo.position_lower - joints).max(), (joints - kuavo.position_upper).max())
+    lower, upper = kuavo.position_lower + tr.spec.joint_margin, kuavo.position_upper - tr.spec.joint_margin
+    joint_limit = max((lower - joints).max(), (joints - upper).max())
     torques = inverse_dynamics_torques(kuavo, tr.q, tr.v, tr.f, dt)
 
     k = spec.takeoff_knot

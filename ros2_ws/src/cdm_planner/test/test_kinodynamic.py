@@ -1,5 +1,7 @@
 """A cold Eq. (7) solve converges, passes the independent checks and reproduces the stored library entry."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -41,6 +43,29 @@ def test_the_solve_is_reproducible(cold):
     stored = TrajectoryLibrary.load(source_library_dir()).trajectory(cold.spec.name)
     for name in ("q", "v", "r", "h", "f"):
         np.testing.assert_allclose(getattr(cold, name), getattr(stored, name), atol=1e-6, err_msg=name)
+
+
+def test_a_joint_margin_keeps_the_plan_off_the_joint_stops(planner, cold):
+    """``JumpSpec.joint_margin``: the stored forward_1.0 crouches its knees onto the URDF's
+    −2.094 rad stop; with a 0.1 rad margin every joint keeps 0.1 rad from its stops, and the
+    plan still meets its takeoff velocity (verify's ``joint_limit`` is against the margin)."""
+    lower = planner.kuavo.position_lower
+    knees = [planner.kuavo.pin_q_index[planner.kuavo.joint_names.index(n)] for n in ("l_knee_pitch", "r_knee_pitch")]
+    assert cold.q[:, knees].min() < lower[[3, 8]].min() + 1e-3  # on the stop
+    spec = dataclasses.replace(FORWARD[1], name="forward_1.0_margin", joint_margin=0.1)
+    plan = planner.solve(spec)
+    joints = plan.q[:, planner.kuavo.pin_q_index]
+    print(
+        f"\nknees at least {joints[:, [3, 8]].min():.3f} rad (stop {lower[3]:.3f}),",
+        f"{plan.stats['iterations']} iterations",
+    )
+    assert plan.stats["status"] == "Solve_Succeeded"
+    assert (joints >= lower + 0.1 - 1e-6).all() and (joints <= planner.kuavo.position_upper - 0.1 + 1e-6).all()
+    v = verify(plan, planner.kuavo, planner.config)
+    assert v.joint_limit <= 1e-6 and v.takeoff_velocity_error <= 0.02
+    assert verify(cold, planner.kuavo, planner.config).joint_limit <= 1e-6  # margin 0: the range itself
+    with pytest.raises(ValueError, match="joint_margin"):
+        dataclasses.replace(spec, joint_margin=0.6)
 
 
 def test_infeasible_targets_fail_loudly():
