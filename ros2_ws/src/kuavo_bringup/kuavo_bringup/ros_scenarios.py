@@ -535,7 +535,7 @@ def jump_graph_nodes(s: JumpGraphScenario, out: Path) -> list[NodeSpec]:
                 "chain_jumps": s.chain,
                 "keep_jumping": s.keep,
                 "chained_plans": s.chained_plans,
-                "library_dir": str(Path(s.library).resolve()) if s.library else "",
+                **({"library_dir": str(Path(s.library).resolve())} if s.library else {}),
             },
         ),
         NodeSpec("supervisor_node", "cdm_planner", "supervisor_node"),
