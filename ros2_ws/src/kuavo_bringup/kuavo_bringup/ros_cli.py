@@ -25,6 +25,7 @@ from pathlib import Path
 
 import rclpy
 from geometry_msgs.msg import Twist, WrenchStamped
+from rclpy.duration import Duration
 from std_srvs.srv import SetBool, Trigger
 
 from cdm_planner.library import LibraryError
@@ -278,7 +279,11 @@ def _publish_once(node, msg_type, topic: str, msg, wait: float = 5.0) -> int:
         )
         return 1
     pub.publish(msg)
-    rclpy.spin_once(node, timeout_sec=0.2)
+    # Matched on our side need not mean matched on the subscriber's: a reliable writer keeps the
+    # message until every matched reader acknowledged it, so wait for that before exiting.
+    if not pub.wait_for_all_acked(Duration(seconds=wait)):
+        print(f"{topic}: the subscriber did not acknowledge the message within {wait:.0f} s", file=sys.stderr)
+        return 1
     print(f"published on {topic}")
     return 0
 
