@@ -153,6 +153,14 @@ def decode_channels(msg: Float64MultiArray) -> tuple[dict[str, np.ndarray], dict
     return channels, meta
 
 
+def _optional(value: float | None) -> float | str:
+    return "none" if value is None else float(value)
+
+
+def _read_optional(text: str) -> float | None:
+    return None if text == "none" else float(text)
+
+
 def trajectory_to_msg(trajectory: Trajectory, t_start: float, jump_id: int) -> Float64MultiArray:
     """Encode a planner trajectory (all of :data:`TRAJECTORY_CHANNELS`) starting at sim time ``t_start``."""
     spec = trajectory.spec
@@ -169,11 +177,15 @@ def trajectory_to_msg(trajectory: Trajectory, t_start: float, jump_id: int) -> F
         "name": spec.name,
         "t_start": float(t_start),
         "takeoff_velocity_x": float(spec.takeoff_velocity_x),
-        "apex_rise": "none" if spec.apex_rise is None else float(spec.apex_rise),
+        "apex_rise": _optional(spec.apex_rise),
         "launch_duration": float(spec.launch_duration),
         "flight_duration": float(spec.flight_duration),
         "horizon": float(spec.horizon),
         "dt": float(spec.dt),
+        "max_tilt_deg": _optional(spec.max_tilt_deg),
+        "max_angular_momentum": _optional(spec.max_angular_momentum),
+        "joint_margin": float(spec.joint_margin),
+        "sagittal": int(spec.sagittal),
         "start_from": "none" if spec.start_from is None else spec.start_from,
         "status": trajectory.stats.get("status", "unknown"),
     }
@@ -190,15 +202,19 @@ def msg_to_trajectory(msg: Float64MultiArray) -> tuple[Trajectory, PlanHeader]:
     if wrong:
         raise ReferenceRejected(f"channel widths {wrong}")
     try:
-        apex = None if meta["apex_rise"] == "none" else float(meta["apex_rise"])
         spec = JumpSpec(
             name=meta["name"],
             takeoff_velocity_x=float(meta["takeoff_velocity_x"]),
-            apex_rise=apex,
+            apex_rise=_read_optional(meta["apex_rise"]),
             launch_duration=float(meta["launch_duration"]),
             flight_duration=float(meta["flight_duration"]),
             horizon=float(meta["horizon"]),
             dt=float(meta["dt"]),
+            # the planner's bounds, absent in bags recorded before the encoding carried them
+            max_tilt_deg=_read_optional(meta.get("max_tilt_deg", "none")),
+            max_angular_momentum=_read_optional(meta.get("max_angular_momentum", "none")),
+            joint_margin=float(meta.get("joint_margin", 0.0)),
+            sagittal=meta.get("sagittal", "0") == "1",
             start_from=None if meta.get("start_from", "none") == "none" else str(meta["start_from"]),
         )
         header = PlanHeader(jump_id=int(meta["jump_id"]), t_start=float(meta["t_start"]), meta=meta)

@@ -9,12 +9,14 @@ from cdm_planner import reference_codec as codec
 from cdm_planner.library import TrajectoryLibrary, source_library_dir
 
 
-@pytest.fixture(scope="module", params=["in_place", "forward_1.0"])
+@pytest.fixture(scope="module", params=["in_place", "forward_1.0", "in_place_0.26", "chained_2.0"])
 def trajectory(request):
     return TrajectoryLibrary.load(source_library_dir()).trajectory(request.param)
 
 
 def test_round_trip_is_exact(trajectory):
+    """Knots and spec alike: the schedule, the targets and the planner's bounds (chained_2.0:
+    tilt bound and sagittal; in_place_0.26: momentum bound)."""
     msg = codec.trajectory_to_msg(trajectory, t_start=12.345678901, jump_id=7)
     back, header = codec.msg_to_trajectory(msg)
     assert header.jump_id == 7 and header.t_start == 12.345678901
@@ -29,7 +31,8 @@ def test_a_chained_jump_says_which_touchdown_it_starts_from(trajectory):
     spec = dataclasses.replace(trajectory.spec, name="chained", apex_rise=None, start_from=trajectory.spec.name)
     back, _ = codec.msg_to_trajectory(codec.trajectory_to_msg(dataclasses.replace(trajectory, spec=spec), 1.0, 2))
     assert back.spec.start_from == trajectory.spec.name
-    assert codec.msg_to_trajectory(codec.trajectory_to_msg(trajectory, 1.0, 2))[0].spec.start_from is None
+    start_from = codec.msg_to_trajectory(codec.trajectory_to_msg(trajectory, 1.0, 2))[0].spec.start_from
+    assert start_from == trajectory.spec.start_from  # None from standing, forward_1.5 for chained_2.0
 
 
 def test_layout_is_self_describing(trajectory):
