@@ -49,6 +49,13 @@ class JumpSpec:
             entry listed before this one; at run time the plan executing when the command
             came (a run of jumps at one speed: the same name). The supervisor starts it at the
             measured touchdown of the jump before it. None: from standing.
+        guess_from: the library entry (listed before this one, a jump from standing) whose plan
+            seeds this jump's cold solve in ``./kuavo plan-library`` (primal values only).
+            None: a chained jump is seeded with the jump from standing nearest in takeoff
+            velocity, one from standing with IPOPT's own start. The seed decides which optimum
+            IPOPT finds: the 25 ms 2.0 m/s relaunches seeded with forward_2.0 (on the knee
+            stops) plan 20–40 % less pitch momentum at takeoff than seeded with forward_1.5
+            (docs/closed_loop.md).
     """
 
     name: str
@@ -63,8 +70,11 @@ class JumpSpec:
     joint_margin: float = 0.0
     sagittal: bool = False
     start_from: str | None = None
+    guess_from: str | None = None
 
     def __post_init__(self) -> None:
+        if self.guess_from is not None and not self.guess_from:
+            raise ValueError(f"jump {self.name}: guess_from must name a library entry, got {self.guess_from!r}")
         if self.start_from is not None and not self.start_from:
             raise ValueError(f"jump {self.name}: start_from must name the jump it starts from, got {self.start_from!r}")
         if self.start_from is not None and self.apex_rise is not None:

@@ -260,6 +260,11 @@ def generate(
             raise LibraryError(
                 f"{spec.name} starts from {spec.start_from}, which must be a library entry listed before it"
             )
+        before = {s.name: s for s in specs[: names.index(spec.name)]}
+        if spec.guess_from is not None and (spec.guess_from not in before or before[spec.guess_from].start_from):
+            raise LibraryError(
+                f"{spec.name} is seeded with {spec.guess_from}, which must be a jump from standing listed before it"
+            )
     kept: dict[str, dict] = {}
     if only is not None:
         unknown = sorted(set(only) - {spec.name for spec in specs})
@@ -278,14 +283,18 @@ def generate(
         for spec in specs:  # a kept chained entry solved from the touchdown of a re-solved one would be stale
             if spec.name in kept and spec.start_from is not None and spec.start_from not in kept:
                 raise LibraryError(f"{spec.name} starts from {spec.start_from}, which is re-solved: re-solve it too")
+            if spec.name in kept and spec.guess_from is not None and spec.guess_from not in kept:
+                raise LibraryError(f"{spec.name} is seeded with {spec.guess_from}, which is re-solved: re-solve it too")
     solved, by_name = [], {}
     for spec in specs:
         if spec.name in kept:
             log(f"keeping {spec.name}")
             continue
         log(f"solving {spec.name} …")
-        if spec.start_from is None:
+        if spec.start_from is None and spec.guess_from is None:
             trajectory = planner.solve(spec)
+        elif spec.start_from is None:
+            trajectory = planner.solve(spec, initial_guess=_entry(spec.guess_from, by_name, directory, kept), cold=True)
         else:
             trajectory = _solve_chained(planner, spec, specs, by_name, directory, kept)
         by_name[spec.name] = trajectory
@@ -339,19 +348,23 @@ def generate(
 def _solve_chained(planner, spec, specs, solved: dict, directory: Path, kept: dict) -> Trajectory:
     """A chained jump's cold solve from the touchdown of the entry it starts from (listed and
     solved before it in ``specs``, or kept in ``directory``), seeded with the nearest jump from standing
-    (:func:`~cdm_planner.kinodynamic.chained_guess`)."""
+    (:func:`~cdm_planner.kinodynamic.chained_guess`), or with :attr:`JumpSpec.guess_from`."""
 
-    def entry(name: str) -> Trajectory:
-        if name in solved:
-            return solved[name]
-        return load_trajectory(directory / kept[name]["file"], JumpSpec(**kept[name]["spec"]))
-
-    before = entry(spec.start_from)
+    before = _entry(spec.start_from, solved, directory, kept)
+    if spec.guess_from is not None:
+        return solve_chained(planner, spec, before, _entry(spec.guess_from, solved, directory, kept))
     standing = [
         s for s in specs if s.start_from is None and s.apex_rise is None and (s.name in solved or s.name in kept)
     ]
-    template = entry(min(standing, key=lambda s: abs(s.takeoff_velocity_x - spec.takeoff_velocity_x)).name)
-    return solve_chained(planner, spec, before, template)
+    nearest = min(standing, key=lambda s: abs(s.takeoff_velocity_x - spec.takeoff_velocity_x))
+    return solve_chained(planner, spec, before, _entry(nearest.name, solved, directory, kept))
+
+
+def _entry(name: str, solved: dict, directory: Path, kept: dict) -> Trajectory:
+    """The plan of entry ``name``: solved in this run, else kept in ``directory``."""
+    if name in solved:
+        return solved[name]
+    return load_trajectory(directory / kept[name]["file"], JumpSpec(**kept[name]["spec"]))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -164,7 +164,7 @@ def _read_optional(text: str) -> float | None:
 def trajectory_to_msg(trajectory: Trajectory, t_start: float, jump_id: int) -> Float64MultiArray:
     """Encode a planner trajectory (all of :data:`TRAJECTORY_CHANNELS`) starting at sim time ``t_start``."""
     spec = trajectory.spec
-    for name in (spec.name, spec.start_from or "none"):
+    for name in (spec.name, spec.start_from or "none", spec.guess_from or "none"):
         if not re.match(r"^[A-Za-z0-9_.+-]+$", name):
             raise ReferenceRejected(f"jump name {name!r} has characters the encoding does not carry")
     channels = {
@@ -187,6 +187,7 @@ def trajectory_to_msg(trajectory: Trajectory, t_start: float, jump_id: int) -> F
         "joint_margin": float(spec.joint_margin),
         "sagittal": int(spec.sagittal),
         "start_from": "none" if spec.start_from is None else spec.start_from,
+        "guess_from": "none" if spec.guess_from is None else spec.guess_from,
         "status": trajectory.stats.get("status", "unknown"),
     }
     return encode_channels(channels, meta)
@@ -216,6 +217,7 @@ def msg_to_trajectory(msg: Float64MultiArray) -> tuple[Trajectory, PlanHeader]:
             joint_margin=float(meta.get("joint_margin", 0.0)),
             sagittal=meta.get("sagittal", "0") == "1",
             start_from=None if meta.get("start_from", "none") == "none" else str(meta["start_from"]),
+            guess_from=None if meta.get("guess_from", "none") == "none" else str(meta["guess_from"]),
         )
         header = PlanHeader(jump_id=int(meta["jump_id"]), t_start=float(meta["t_start"]), meta=meta)
     except (KeyError, ValueError) as exc:

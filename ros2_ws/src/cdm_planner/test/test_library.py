@@ -197,6 +197,42 @@ def test_a_library_entry_starts_from_an_entry_listed_before_it(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+def test_a_chained_entry_is_seeded_with_the_jump_its_spec_names(tmp_path, monkeypatch):
+    """``JumpSpec.guess_from``: the cold solve of a chained entry starts from the named jump
+    from standing instead of the one nearest in velocity; one that is not a jump from standing
+    listed before it is refused before any solve, and a kept entry seeded with a re-solved one
+    is stale."""
+    import dataclasses
+
+    from cdm_planner import library as lib_module
+    from cdm_planner.jumps import FORWARD
+
+    stored = TrajectoryLibrary.load(source_library_dir())
+    seeds = {}
+
+    def record(planner, spec, before, seed):
+        seeds[spec.name] = seed
+        return dataclasses.replace(stored.trajectory("chained_1.0"), spec=spec)
+
+    monkeypatch.setattr(lib_module, "solve_chained", record)
+    chained = next(s for s in LIBRARY if s.name == "chained_1.0")
+    for guess_from, expected in ((None, "forward_1.0"), ("forward_0.5", "forward_0.5")):
+        spec = dataclasses.replace(chained, guess_from=guess_from)
+        lib = copy_library(tmp_path / str(guess_from))
+        specs_seeded = tuple(spec if s.name == "chained_1.0" else s for s in LIBRARY)
+        lib_module.generate(specs_seeded, lib, plots=False, log=lambda _: None, only=("chained_1.0",))
+        assert seeds.pop("chained_1.0").spec.name == expected
+    assert TrajectoryLibrary.load(lib).entry("chained_1.0").spec.guess_from == "forward_0.5"  # in the index
+    chained_05 = next(s for s in LIBRARY if s.name == "chained_0.5")
+    for bad in ("chained_0.5", "forward_2.0", "nope"):  # chained, listed after it, unknown
+        specs = (*FORWARD[:2], chained_05, dataclasses.replace(chained, guess_from=bad), FORWARD[3])
+        with pytest.raises(LibraryError, match=f"seeded with {bad}, which must be a jump from standing listed before"):
+            lib_module.generate(specs, tmp_path / "bad", plots=False, log=lambda *_: pytest.fail("solved"))
+    assert not (tmp_path / "bad").exists()
+    with pytest.raises(LibraryError, match=r"chained_1\.0 is seeded with forward_0\.5, which is re-solved"):
+        lib_module.generate(specs_seeded, lib, plots=False, only=("forward_0.5", "chained_0.5"))
+
+
 def test_index_records_what_the_arrays_show(library, kuavo):
     for entry in library.entries:
         stored = entry.torque_peak_ratio
