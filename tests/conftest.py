@@ -6,7 +6,7 @@ import pytest
 @pytest.fixture(scope="session")
 def library_25ms(tmp_path_factory):
     """A copy of the library with ``cdm_planner.jumps.CHAINED_25MS`` solved into it (what
-    ``./kuavo plan-library --out DIR --extras chained_25ms --only …`` does; ≈ 2 min), once for
+    ``./kuavo plan-library --out DIR --extras chained_25ms --only …`` does; 3–4 min), once for
     the in-process and the node-graph tests of the 25 ms jumps."""
     import shutil
 

@@ -118,8 +118,9 @@ def test_a_library_directory_s_25_ms_jumps_chain_through_the_graph_as_in_process
     start from ``forward_1.5``), and then, by start speed, the 25 ms relaunch and step down: the
     chain ``case2_continuous_25ms`` names. ik_node and mpc_node take the scenario's overrides
     as parameters, and the in-process loop on the graph's plans with the same overrides gives
-    the same trace bit for bit. Measured (seed 0): no fall, the first 2.0 m/s jump at 43.8°
-    (the README's open point), the others landing at 14.4–28.5°."""
+    the same trace bit for bit. Measured (seed 0): no fall, the first 2.0 m/s jump at 36.5°
+    (the README's open point; 43.8° with the 25 ms plans on the joints' range, seeded with
+    ``forward_2.0``), the others landing at 14.2–24.9°."""
     loop, run = run_25ms
     assert run.exit_codes == {n: 0 for n in run.exit_codes}, run.output
     assert not run.sim_summary["fallen"] and run.sim_summary["timeouts"] == 0, run.sim_summary
@@ -141,6 +142,7 @@ def test_a_library_directory_s_25_ms_jumps_chain_through_the_graph_as_in_process
     for name, window in result.windows.items():
         assert window.com == 0.0 and window.joints == 0.0, (name, window)
     assert result.first_difference is None, result.first_difference
+    print(json.dumps([(j["landed"], round(j["peak_tilt_deg"], 1)) for j in result.graph]))
     landed = [j["landed"] for j in result.graph]
     assert landed == [j["landed"] for j in result.in_process]
     assert len(landed) == 5 and landed[2:] == [True, True, True], result.graph

@@ -255,19 +255,20 @@ def test_case2_continuous_with_its_2_0_m_per_s_jumps_on_25_ms_knots_comes_throug
     (half Table II's), the IK's torso following the plan's, the MPC's swing feet allowed 5 m/s
     (``swing_step`` 0.05 m per 10 ms knot; the 25 ms plans swing them at up to ≈ 4 m/s). On
     50 ms knots ``chained_2.0`` needed 1963 IPOPT iterations and its pitch momentum reaches
-    9.3 N·m·s; on 25 ms the relaunch into 2.0 m/s converged in 63 (at most 4.0 N·m·s, touching
-    down upright instead of 18° back) and the relaunch from its 2.0 m/s touchdown, which never
-    converged on 50 ms knots, in 52. Measured, seeds 0–7: all twelve jumps without a fall and
-    standing still for 8 of 8 (the committed library's continuous Case 2: 6 of 8), the 2.0 → 2.0
-    relaunch landing for 8 of 8, only the first 2.0 m/s jump above the 30° bound (38–44°: it
-    touches down 19° forward); seed 0: L × 7, 31.6°, 43.1°, L × 3."""
+    9.3 N·m·s; on 25 ms (the joints 0.1 rad inside their range, seeded with ``forward_1.5``)
+    the relaunch into 2.0 m/s converged in 69 (at most 3.1 N·m·s, touching down upright instead
+    of 18° back) and the relaunch from its 2.0 m/s touchdown, which never converged on 50 ms
+    knots, in 58. Measured, seeds 0–7: all twelve jumps without a fall and standing still for
+    8 of 8 (the committed library's continuous Case 2: 6 of 8), every jump but the first
+    2.0 m/s one landing for 8 of 8, that one peaking at 30.0–37.3° (38–44° with the plans on
+    the joints' range, seeded with ``forward_2.0``); seed 0: L × 8, 31.9°, L × 3."""
     from kuavo_description.model import pitch_deg
 
     coarse = library_25ms.trajectory("chained_2.0")
     for name in ("chained_2.0_25ms", "chained_2.0_after_2.0_25ms"):
         plan = library_25ms.trajectory(name)
         assert plan.spec.dt == 0.025 and plan.stats["iterations"] < 300, (name, plan.stats)
-        assert np.abs(plan.h[:, 1]).max() < 0.5 * np.abs(coarse.h[:, 1]).max(), name  # 4.0 / 3.6 against 9.3
+        assert np.abs(plan.h[:, 1]).max() < 0.5 * np.abs(coarse.h[:, 1]).max(), name  # 3.1 / 3.7 against 9.3
     fine = library_25ms.trajectory("chained_2.0_25ms")
     touchdown = [
         float(pitch_deg(p.q[p.spec.touchdown_knot : p.spec.touchdown_knot + 1, 3:7])[0]) for p in (fine, coarse)
@@ -276,7 +277,8 @@ def test_case2_continuous_with_its_2_0_m_per_s_jumps_on_25_ms_knots_comes_throug
     trace = run_jumps(load_scenario("case2_continuous_25ms").scenario, library=library_25ms)
     marks = [(j.name, j.landed, j.peak_tilt) for j in trace.jumps]
     assert len(trace.jumps) == 12 and not trace.fallen and all(j.no_fall for j in trace.jumps), marks
-    assert all(j.landed for j in trace.jumps[:7] + trace.jumps[9:]), marks
+    assert all(j.landed for j in trace.jumps[:8] + trace.jumps[9:]), marks
+    assert trace.jumps[8].peak_tilt < 35.0, marks  # the first 2.0 m/s landing: 31.9° (43.1° seeded with forward_2.0)
     assert standing_still(trace)
 
 

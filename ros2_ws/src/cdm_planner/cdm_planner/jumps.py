@@ -161,7 +161,7 @@ FORWARD = (
 )
 
 
-def _chained(name: str, velocity: float, start_from: str, dt: float = 0.05) -> JumpSpec:
+def _chained(name: str, velocity: float, start_from: str, dt: float = 0.05, **bounds) -> JumpSpec:
     return JumpSpec(
         name,
         takeoff_velocity_x=velocity,
@@ -171,6 +171,7 @@ def _chained(name: str, velocity: float, start_from: str, dt: float = 0.05) -> J
         max_tilt_deg=30.0,
         sagittal=True,
         start_from=start_from,
+        **bounds,
     )
 
 
@@ -195,13 +196,20 @@ LIBRARY = (IN_PLACE, IN_PLACE_HIGH, *IN_PLACE_HIGHER, *FORWARD, *CHAINED)
 # library (``./kuavo plan-library --out DIR --extras chained_25ms``; the scenario
 # case2_continuous_25ms runs them). On 50 ms knots chained_2.0 took 1963 IPOPT iterations and
 # swings the torso from −21° to its 30° bound within 0.1 s of the relaunch, and no relaunch from
-# its 2.0 m/s touchdown converged; on 25 ms knots the relaunch into 2.0 m/s converges in 63
-# iterations (its momentum at most 4.0 N·m·s against 9.3, landing upright instead of 18° back)
-# and the 2.0 → 2.0 relaunch from its touchdown in 52 (docs/closed_loop.md).
+# its 2.0 m/s touchdown converged; on 25 ms knots the relaunch into 2.0 m/s converges in 49–69
+# iterations (its momentum at most 3.1–4.0 N·m·s against 9.3, landing upright instead of 18°
+# back) and the 2.0 → 2.0 relaunch from its touchdown in 52–58 (docs/closed_loop.md). They keep
+# the joints 0.1 rad inside their range (on the range, their knees crouch onto the −2.094 rad
+# stop and the robot, deeper than planned, hits it in the relaunch) and are seeded with
+# forward_1.5 (the nearest in velocity, forward_2.0, sits on the stops and gives plans with
+# 20–40 % less pitch momentum at takeoff): in case2_continuous_25ms the first 2.0 m/s jump then
+# peaks at 30–37° instead of 38–44°, the 2.0 → 2.0 relaunch at 15–20° instead of 22–27°, over
+# seeds 0–7 (docs/closed_loop.md).
+_FINE = {"dt": 0.025, "joint_margin": 0.1, "guess_from": "forward_1.5"}
 CHAINED_25MS = (
-    _chained("chained_2.0_25ms", 2.0, "forward_1.5", dt=0.025),
-    _chained("chained_2.0_after_2.0_25ms", 2.0, "chained_2.0_25ms", dt=0.025),
-    _chained("chained_1.5_after_2.0_25ms", 1.5, "chained_2.0_after_2.0_25ms", dt=0.025),
+    _chained("chained_2.0_25ms", 2.0, "forward_1.5", **_FINE),
+    _chained("chained_2.0_after_2.0_25ms", 2.0, "chained_2.0_25ms", **_FINE),
+    _chained("chained_1.5_after_2.0_25ms", 1.5, "chained_2.0_after_2.0_25ms", **_FINE),
 )
 # Sets of jumps solved only on request, each after the library's own (they may start from them).
 EXTRAS = {"chained_25ms": CHAINED_25MS}

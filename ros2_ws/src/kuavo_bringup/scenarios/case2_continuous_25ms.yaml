@@ -6,9 +6,10 @@
 # as in case2_continuous_planned_torso.yaml, and the MPC's swing feet allowed 5 m/s
 # (swing_step 0.05 m per 10 ms knot; its default 3 m/s holds the feet back in the 25 ms plans'
 # faster swing, and they then touch down 4 cm ahead of the CoM where the plan has 23 cm).
-# Seeds 0-7: all twelve jumps without a fall and standing still for 8 of 8, the 2.0 -> 2.0
-# relaunch landing for 8 of 8; the first 2.0 m/s jump still peaks at 38-44 deg (it touches
-# down 19 deg forward), and 10 or 11 of the 12 land (docs/closed_loop.md). Not the default.
+# The 25 ms plans keep the joints 0.1 rad inside their range and are seeded with forward_1.5.
+# Seeds 0-7: all twelve jumps without a fall and standing still for 8 of 8, every jump but the
+# first 2.0 m/s one landing for 8 of 8; that one peaks at 30.0-37.3 deg (it touches down 8 deg
+# forward) and lands for 1 of 8 (docs/closed_loop.md). Not the default.
 description: "Case 2, continuous, the 2.0 m/s jumps on 25 ms knots: twelve chained forward jumps, 0.5 -> 2.0 m/s and down"
 jumps: [forward_0.5, chained_0.5, chained_0.5, chained_1.0, chained_1.0, chained_1.0,
         chained_1.5, chained_1.5, chained_2.0_25ms, chained_2.0_after_2.0_25ms,
