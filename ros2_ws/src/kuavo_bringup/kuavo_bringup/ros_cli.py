@@ -24,6 +24,7 @@ from datetime import datetime
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, WrenchStamped
 from rclpy.duration import Duration
 from std_srvs.srv import SetBool, Trigger
@@ -269,6 +270,16 @@ def cmd_main(argv: list[str]) -> int:
 
 
 def _publish_once(node, msg_type, topic: str, msg, wait: float = 5.0) -> int:
+    """Publish ``msg`` once on ``topic`` and return when the receivers have it (0) or not (1).
+
+    Matched on our side need not mean matched on the subscriber's: a reader that has not yet
+    matched our writer can drop the message while our writer still sees it acknowledged (a CI
+    run saw that: exit 0, and sim_node never had the disturbance). So before publishing, wait
+    until every receiver that reports its matches on /diagnostics (``publishers:<topic>``, as
+    this project's nodes do) counts one publisher more than it did before our writer existed;
+    receivers that do not report are covered by our side's match and the acknowledgement only.
+    """
+    before = _reported_publishers(node, topic, wait)
     pub = node.create_publisher(msg_type, topic, 10)
     deadline = time.monotonic() + wait
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
@@ -278,14 +289,50 @@ def _publish_once(node, msg_type, topic: str, msg, wait: float = 5.0) -> int:
             f"no subscriber on {topic} after {wait:.0f} s (is the graph running, same ROS_DOMAIN_ID?)", file=sys.stderr
         )
         return 1
+    if before:
+        now = _reported_publishers(
+            node, topic, wait, until=lambda seen: all(seen.get(n, 0) > c for n, c in before.items())
+        )
+        late = sorted(n for n, c in before.items() if now.get(n, 0) <= c)
+        if late:
+            print(f"{topic}: {', '.join(late)} did not match this publisher within {wait:.0f} s", file=sys.stderr)
+            return 1
     pub.publish(msg)
-    # Matched on our side need not mean matched on the subscriber's: a reliable writer keeps the
-    # message until every matched reader acknowledged it, so wait for that before exiting.
+    # A reliable writer keeps the message until every matched reader acknowledged it.
     if not pub.wait_for_all_acked(Duration(seconds=wait)):
         print(f"{topic}: the subscriber did not acknowledge the message within {wait:.0f} s", file=sys.stderr)
         return 1
     print(f"published on {topic}")
     return 0
+
+
+def _reported_publishers(node, topic: str, wait: float, until=None) -> dict[str, int]:
+    """{node name: its latest ``publishers:<topic>``} from /diagnostics, listening until
+    ``until(seen)`` holds or, without ``until``, for 1.5 s after the first diagnostics of any
+    node (the nodes publish them at 10 Hz, paused or not); at most ``wait`` seconds."""
+    key = f"publishers:{topic}"
+    seen: dict[str, int] = {}
+    heard = []
+
+    def on_diagnostics(array: DiagnosticArray) -> None:
+        heard.append(time.monotonic())
+        for status in array.status:
+            for kv in status.values:
+                if kv.key == key:
+                    seen[status.name] = int(kv.value)
+
+    sub = node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
+    try:
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if until is not None and until(seen):
+                break
+            if until is None and heard and time.monotonic() - heard[0] > 1.5:
+                break
+    finally:
+        node.destroy_subscription(sub)
+    return seen
 
 
 def _call(node, srv_type, name: str, request, wait: float = 5.0) -> int:
