@@ -374,6 +374,9 @@ def _send_disturbance(graph: Graph, d: DisturbanceSpec) -> None:
     msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = d.force_W
     msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = d.torque_W
     pub = graph.publisher(WrenchStamped, "/disturbance")
+    # Our side's match is not the sim's: its reader drops what arrives before it has matched us
+    # (seen with ./kuavo cmd under CI load: acknowledged, never applied).
+    wait_for_matched(graph, [TopicExpectation("/disturbance")], ("sim_node",), timeout=30.0)
     pub.publish(msg)
     deadline = time.monotonic() + 10.0
     while not any("disturbance at" in line for line in graph.output["sim_node"]):
@@ -626,6 +629,7 @@ def run_jump_graph(
             raise GraphError(f"could not step the sim: {result.message}")
         _wait(graph, lambda: seen["odom"] >= 1, 30.0, "no /odom after the first tick")
         publisher = graph.publisher(Twist, "/cmd_jump")
+        wait_for_matched(graph, [TopicExpectation("/cmd_jump")], ("planner_node",), timeout=30.0)  # its side too
         jumps = _keep_jumping if s.keep else _command_each_jump
         jumps(graph, s, publisher, seen, plan_timeout)
         graph.wait_for_exit("sim_node", timeout=max(300.0, 60.0 * s.duration))
