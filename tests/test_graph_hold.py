@@ -14,7 +14,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from kuavo_bringup import bag_io
-from kuavo_bringup.ros_graph import Graph
+from kuavo_bringup.ros_graph import Graph, TopicExpectation
 from kuavo_bringup.ros_scenarios import (
     SIM_TOPICS,
     DisturbanceSpec,
@@ -24,6 +24,7 @@ from kuavo_bringup.ros_scenarios import (
     hold_graph_nodes,
     jump_graph_nodes,
     run_hold_scenario,
+    wait_for_matched,
     wait_for_recorded,
 )
 from kuavo_description.model import load_kuavo
@@ -100,6 +101,10 @@ def test_bad_input_is_rejected_and_the_sim_keeps_running(tmp_path):
 
     def inject(graph):
         pub = graph.publisher(JointState, "/joint_commands")
+        dist = graph.publisher(WrenchStamped, "/disturbance")
+        # the sim's side of the match too (the hold law is the other /joint_commands publisher)
+        wanted = [TopicExpectation("/joint_commands", 2), TopicExpectation("/disturbance")]
+        wait_for_matched(graph, wanted, ("sim_node",), timeout=30.0)
         bad = [
             ([*names], [float("nan")] + [0.0] * 9),
             ([*names], [0.0] * 9),
@@ -109,7 +114,6 @@ def test_bad_input_is_rejected_and_the_sim_keeps_running(tmp_path):
         for joint_names, effort in bad:
             msg = JointState(name=joint_names, effort=effort)
             pub.publish(msg)
-        dist = graph.publisher(WrenchStamped, "/disturbance")
         for frame, force, torque in (("world", 0.0, float("inf")), ("world", 1e6, 0.0), ("base_link", 0.0, 1.0)):
             msg = WrenchStamped()
             msg.header.frame_id = frame
