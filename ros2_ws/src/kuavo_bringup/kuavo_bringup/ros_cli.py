@@ -37,7 +37,7 @@ from kuavo_bringup.ros_scenarios import (
     run_hold_scenario,
     run_jump_graph,
 )
-from kuavo_description.ros_common import GraphNode
+from kuavo_description.ros_common import GraphNode, matched_publishers
 from kuavo_description.typed_config import parse_assignments
 
 
@@ -310,16 +310,15 @@ def _reported_publishers(node, topic: str, wait: float, until=None) -> dict[str,
     """{node name: its latest ``publishers:<topic>``} from /diagnostics, listening until
     ``until(seen)`` holds or, without ``until``, for 1.5 s after the first diagnostics of any
     node (the nodes publish them at 10 Hz, paused or not); at most ``wait`` seconds."""
-    key = f"publishers:{topic}"
     seen: dict[str, int] = {}
-    heard = []
+    heard: list[float] = []  # when the first diagnostics came
 
     def on_diagnostics(array: DiagnosticArray) -> None:
-        heard.append(time.monotonic())
+        heard[:] = heard or [time.monotonic()]
         for status in array.status:
-            for kv in status.values:
-                if kv.key == key:
-                    seen[status.name] = int(kv.value)
+            count = matched_publishers(status).get(topic)
+            if count is not None:
+                seen[status.name] = count
 
     sub = node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
     try:

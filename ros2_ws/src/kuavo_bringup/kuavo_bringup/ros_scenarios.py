@@ -28,6 +28,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from kuavo_bringup.ros_graph import Graph, GraphError, NodeSpec, TopicExpectation
 from kuavo_bringup.stand_loop import sim_config
+from kuavo_description.ros_common import matched_publishers
 from kuavo_description.typed_config import ConfigError, dotted, flatten, from_dict
 from kuavo_sim_bridge.estimator import EstimatorConfig
 
@@ -297,11 +298,7 @@ def wait_for_matched(
 
     def on_status(status) -> None:
         if status.name in nodes:
-            matched[status.name] = {
-                kv.key.removeprefix("publishers:"): int(kv.value)
-                for kv in status.values
-                if kv.key.startswith("publishers:")
-            }
+            matched[status.name] = matched_publishers(status)
 
     def short() -> dict[str, str]:
         missing = {n: "no diagnostics" for n in nodes if n not in matched}

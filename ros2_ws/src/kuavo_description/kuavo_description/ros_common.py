@@ -103,6 +103,15 @@ def _field_doc(cls: type, dotted: str) -> str:
     return leaf
 
 
+MATCHED = "publishers:"
+"""The key prefix of :func:`diagnostic`'s matched-publisher counts, one per subscribed topic."""
+
+
+def matched_publishers(status: DiagnosticStatus) -> dict[str, int]:
+    """{topic: publishers its subscription has matched} of a :func:`diagnostic` status."""
+    return {kv.key.removeprefix(MATCHED): int(kv.value) for kv in status.values if kv.key.startswith(MATCHED)}
+
+
 def diagnostic(node: Node, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticArray:
     """One DiagnosticStatus named after the node, stamped with the node clock.
 
@@ -113,7 +122,7 @@ def diagnostic(node: Node, level: bytes, message: str, values: dict[str, Any]) -
     array = DiagnosticArray()
     array.header.stamp = node.get_clock().now().to_msg()
     status = DiagnosticStatus(level=level, name=node.get_name(), message=message, hardware_id="kuavo")
-    matched = {f"publishers:{sub.topic_name}": sub.get_publisher_count() for sub in node.subscriptions}
+    matched = {f"{MATCHED}{sub.topic_name}": sub.get_publisher_count() for sub in node.subscriptions}
     status.values = [KeyValue(key=k, value=_text(v)) for k, v in {**values, **matched}.items()]
     array.status = [status]
     return array
